@@ -1,0 +1,11 @@
+"""torchrl-pqda: PQDA (policy-aligned Q-consistency + decoupled augmentation) as TorchRL components."""
+
+import os
+
+# MuJoCo picks its GL backend when dm_control is first imported: headless EGL unless the user chose.
+os.environ.setdefault("MUJOCO_GL", "egl")
+if os.environ["MUJOCO_GL"] == "egl":
+    # PyOpenGL must agree with MuJoCo, or dm_control's EGL context fails on machines with a display set.
+    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
+__version__ = "0.1.0"
