@@ -1,0 +1,298 @@
+"""Foreground masks: GMMMaskTransform (eq. 1-2), GTMaskTransform, masks cached in the replay buffer."""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+import torch
+from tensordict import MemoryMappedTensor, TensorDict
+from torchrl.collectors import Collector
+from torchrl.data import Bounded, Composite, LazyMemmapStorage, TensorDictReplayBuffer, Unbounded
+from torchrl.envs import CatFrames, Compose, EnvBase, ParallelEnv, PermuteTransform, SerialEnv, TransformedEnv
+from torchrl.envs.utils import check_env_specs
+
+from torchrl_pqda.transforms.gmm_mask import GMMMaskTransform
+
+H = W = 48
+SIDE = 8
+# The square visits the 36 cells of a 6x6 grid in a fixed shuffled order, so a pixel is covered at most one
+# frame in 36: an object that stays put long enough becomes background in any online model (eq. 2).
+CELLS = np.random.default_rng(1).permutation(36)
+
+
+class MovingSquareEnv(EnvBase):
+    """A uint8 image env without dm_control: a bright square sliding over a fixed textured background.
+
+    ``layout="chw"`` emits ``[3, H, W]`` (what GMMMaskTransform expects), ``"hwc"`` emits ``[H, W, 3]``,
+    ``dtype=torch.float32`` emits floats in ``[0, 1]`` (both for the error tests).
+    """
+
+    def __init__(self, layout: str = "chw", dtype: torch.dtype = torch.uint8, episode_len: int = 40, start: int = 0):
+        super().__init__(batch_size=[])
+        self.layout, self.img_dtype, self.episode_len, self.start = layout, dtype, episode_len, start
+        rng = np.random.default_rng(0)
+        # Fixed texture: 4x4-pixel tiles of dark random colours (the object is brighter than all of them).
+        tiles = rng.integers(0, 120, size=(H // 4, W // 4, 3), dtype=np.uint8)
+        self.background = torch.from_numpy(np.kron(tiles, np.ones((4, 4, 1), dtype=np.uint8)))  # [H, W, 3]
+        shape = (3, H, W) if layout == "chw" else (H, W, 3)
+        if dtype == torch.uint8:
+            pix = Bounded(0, 255, shape=shape, dtype=torch.uint8)
+        else:
+            pix = Bounded(0.0, 1.0, shape=shape, dtype=dtype)
+        self.observation_spec = Composite(pixels=pix, position=Unbounded(shape=(2,), dtype=torch.int64))
+        self.action_spec = Bounded(-1.0, 1.0, shape=(1,))
+        self.reward_spec = Unbounded(shape=(1,))
+        self.t = 0
+
+    def position(self, t: int) -> tuple[int, int]:
+        """Top-left corner of the square at step ``t`` of an episode (a diagonal bounce)."""
+        cell = int(CELLS[(self.start + t) % len(CELLS)])
+        return (cell // 6) * SIDE, (cell % 6) * SIDE
+
+    def truth(self, t: int) -> torch.Tensor:
+        """The object's true ``[H, W]`` mask at step ``t``."""
+        y, x = self.position(t)
+        m = torch.zeros(H, W, dtype=torch.uint8)
+        m[y : y + SIDE, x : x + SIDE] = 1
+        return m
+
+    def _obs(self) -> TensorDict:
+        img = self.background.clone()
+        img[self.truth(self.t).bool()] = torch.tensor([250, 200, 60], dtype=torch.uint8)
+        if self.layout == "chw":
+            img = img.permute(2, 0, 1).contiguous()
+        if self.img_dtype != torch.uint8:
+            img = img.to(self.img_dtype) / 255
+        return TensorDict(pixels=img, position=torch.tensor(self.position(self.t)), batch_size=[])
+
+    def _reset(self, tensordict):
+        self.t = 0
+        return self._obs()
+
+    def _step(self, tensordict):
+        self.t += 1
+        out = self._obs()
+        out["reward"] = torch.zeros(1)
+        out["done"] = torch.tensor([self.t >= self.episode_len])
+        out["terminated"] = out["done"].clone()
+        return out
+
+    def _set_seed(self, seed):
+        return seed
+
+
+def masked(env=None, **kwargs) -> TransformedEnv:
+    return TransformedEnv(env if env is not None else MovingSquareEnv(), GMMMaskTransform(**kwargs))
+
+
+def iou(a: torch.Tensor, b: torch.Tensor) -> float:
+    a, b = a.bool(), b.bool()
+    return (a & b).sum().item() / max((a | b).sum().item(), 1)
+
+
+# -- GMMMaskTransform on the mock env --------------------------------------------------------------------------
+
+
+def test_mask_covers_moving_object_after_warmup():
+    env = masked(warmup_frames=5)
+    td = env.rollout(30)
+    masks = td["next", "mask"]
+    assert masks.shape == (30, 1, H, W) and masks.dtype == torch.uint8
+    assert set(masks.unique().tolist()) <= {0, 1}
+    base = env.base_env
+    scores = [iou(masks[t, 0], base.truth(t + 1)) for t in range(10, 30)]
+    assert min(scores) > 0.8, scores
+    # During warm-up the default mask is all foreground (augmentation then keeps the frame whole).
+    assert td["mask"][0].all() and td["next", "mask"][:4].all()
+
+
+def test_spec_and_check_env_specs_single_env():
+    env = masked()
+    spec = env.observation_spec["mask"]
+    assert spec.shape == (1, H, W) and spec.dtype == torch.uint8
+    assert spec.space.low.max() == 0 and spec.space.high.min() == 1
+    check_env_specs(env)
+
+
+def test_in_compose_with_catframes_stacks_masks():
+    env = TransformedEnv(
+        MovingSquareEnv(),
+        Compose(GMMMaskTransform(warmup_frames=0), CatFrames(N=3, dim=-3, in_keys=["pixels", "mask"])),
+    )
+    check_env_specs(env)
+    td = env.rollout(5)
+    assert td["pixels"].shape == (5, 9, H, W) and td["next", "mask"].shape == (5, 3, H, W)
+    assert env.observation_spec["mask"].shape == (3, H, W)
+
+
+def test_episode_boundary_keep_vs_fresh():
+    for on_reset, seen_after in (("keep", 12), ("fresh", 1)):
+        env = masked(on_reset=on_reset, warmup_frames=3)
+        env.rollout(10)  # reset + 10 steps = 11 frames
+        td = env.reset()
+        t = env.transform
+        assert t._seen == [seen_after], on_reset
+        model = t._models[0]
+        env.rollout(2, auto_reset=False, tensordict=td)
+        assert t._models[0] is model  # a step never swaps the model
+
+
+def test_fresh_model_rewarms_at_episode_boundary():
+    env = masked(on_reset="fresh", warmup_frames=4)
+    env.rollout(10)
+    assert env.reset()["mask"].all()  # warm-up again after a boundary
+    kept = masked(on_reset="keep", warmup_frames=4)
+    kept.rollout(10)
+    assert not kept.reset()["mask"].all()
+
+
+def test_batched_env_partial_reset_outside_workers():
+    env = masked(SerialEnv(2, MovingSquareEnv), on_reset="fresh", warmup_frames=0)
+    check_env_specs(env)
+    env.rollout(6)
+    t = env.transform
+    assert t._seen == [7, 7]
+    before = t._last_mask.clone()
+    model_1 = t._models[1]
+    td = env.reset(TensorDict({"_reset": torch.tensor([[True], [False]])}, batch_size=[2]))
+    assert t._seen == [1, 7]  # row 0: fresh model fed its reset frame; row 1 not fed again
+    assert t._models[1] is model_1
+    assert td["mask"].shape == (2, 1, H, W)
+    assert torch.equal(t._last_mask[1], before[1])
+
+
+def test_parallel_env_outside_workers():
+    env = masked(ParallelEnv(2, MovingSquareEnv), warmup_frames=0)
+    try:
+        check_env_specs(env)
+        td = env.rollout(15)
+        assert td["next", "mask"].shape == (2, 15, 1, H, W)
+        assert len(env.transform._models) == 2
+        truth = MovingSquareEnv().truth(15)
+        assert iou(td["next", "mask"][0, -1, 0], truth) > 0.8 and iou(td["next", "mask"][1, -1, 0], truth) > 0.8
+    finally:
+        env.close()
+
+
+def test_parallel_env_inside_workers():
+    env = ParallelEnv(2, lambda: masked(warmup_frames=0))
+    try:
+        check_env_specs(env)
+        td = env.rollout(15)
+        truth = MovingSquareEnv().truth(15)
+        assert iou(td["next", "mask"][1, -1, 0], truth) > 0.8
+    finally:
+        env.close()
+
+
+def test_clone_and_pickle_give_fresh_models():
+    t = GMMMaskTransform(warmup_frames=0)
+    frame = torch.zeros(3, H, W, dtype=torch.uint8)
+    for _ in range(3):
+        t(TensorDict(pixels=frame, batch_size=[]))
+    assert len(t._models) == 1
+    c = t.clone()
+    assert c._models == [] and c._seen == [] and c._last_mask is None
+    u = pickle.loads(pickle.dumps(t))
+    assert u._models == [] and u.mog2_params == t.mog2_params
+    c(TensorDict(pixels=frame, batch_size=[]))
+    u(TensorDict(pixels=frame, batch_size=[]))
+    assert t._seen == [3] and c._seen == [1] and u._seen == [1]  # copies never touch the original's model
+    assert c._models[0] is not t._models[0]
+
+
+def test_no_env_batched_call_one_model_per_row():
+    t = GMMMaskTransform(warmup_frames=0)
+    envs = [MovingSquareEnv(start=0), MovingSquareEnv(start=7)]
+    for step in range(12):
+        for e in envs:
+            e.t = step
+        pix = torch.stack([e._obs()["pixels"] for e in envs])
+        out = t(TensorDict(pixels=pix, batch_size=[2]))
+    assert len(t._models) == 2 and out["mask"].shape == (2, 1, H, W)
+    assert iou(out["mask"][0, 0], envs[0].truth(11)) > 0.8 and iou(out["mask"][1, 0], envs[1].truth(11)) > 0.8
+
+
+# -- errors ----------------------------------------------------------------------------------------------------
+
+
+def test_float_pixels_raise():
+    with pytest.raises(TypeError, match="uint8 pixels.*float32"):
+        _ = masked(MovingSquareEnv(dtype=torch.float32)).observation_spec
+    with pytest.raises(TypeError, match="float32"):
+        GMMMaskTransform()(TensorDict(pixels=torch.zeros(3, H, W), batch_size=[]))
+
+
+def test_hwc_pixels_raise():
+    with pytest.raises(ValueError, match=r"CHW.*\(48, 48, 3\).*HWC"):
+        _ = masked(MovingSquareEnv(layout="hwc")).observation_spec
+    with pytest.raises(ValueError, match="HWC"):
+        GMMMaskTransform()(TensorDict(pixels=torch.zeros(H, W, 3, dtype=torch.uint8), batch_size=[]))
+    # and with the permute first it works
+    env = TransformedEnv(
+        MovingSquareEnv(layout="hwc"), Compose(PermuteTransform((-1, -3, -2), in_keys=["pixels"]), GMMMaskTransform())
+    )
+    check_env_specs(env)
+
+
+def test_wrong_key_raises():
+    with pytest.raises(KeyError, match="'image'.*pixels"):
+        _ = masked(in_keys=["image"]).observation_spec
+    with pytest.raises(KeyError, match="'image'"):
+        GMMMaskTransform(in_keys=["image"])(TensorDict(pixels=torch.zeros(3, H, W, dtype=torch.uint8), batch_size=[]))
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"history": 0}, "history"),
+        ({"var_threshold": 0.0}, "var_threshold"),
+        ({"n_mixtures": 0}, "n_mixtures"),
+        ({"learning_rate": 2.0}, "learning_rate"),
+        ({"shadows": "grey"}, "shadows"),
+        ({"warmup_frames": -1}, "warmup_frames"),
+        ({"on_reset": "sometimes"}, "on_reset"),
+        ({"method": "knn"}, "method"),
+        ({"in_keys": ["a", "b"]}, "one pixel key"),
+    ],
+)
+def test_construction_validation(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        GMMMaskTransform(**kwargs)
+
+
+# -- masks in the replay buffer ----------------------------------------------------------------------------------
+
+
+def test_masks_cached_in_replay_buffer(tmp_path):
+    def make():
+        return TransformedEnv(
+            MovingSquareEnv(episode_len=25),
+            Compose(GMMMaskTransform(warmup_frames=2), CatFrames(N=3, dim=-3, in_keys=["pixels", "mask"])),
+        )
+
+    collector = Collector(make, frames_per_batch=60, total_frames=60)
+    data = next(iter(collector))
+    collector.shutdown()
+    assert data["mask"].dtype == torch.uint8 and data["next", "mask"].shape == (60, 3, H, W)
+    rb = TensorDictReplayBuffer(storage=LazyMemmapStorage(100, scratch_dir=tmp_path), batch_size=16)
+    rb.extend(data.exclude("collector"))
+    stored = rb.storage[:60]
+    assert stored["mask"].dtype == torch.uint8 and stored["next", "mask"].dtype == torch.uint8
+    assert isinstance(rb.storage._storage["next", "mask"], MemoryMappedTensor)  # on disk, not recomputed
+    sample = rb.sample()
+    idx = sample["index"]
+    assert torch.equal(sample["mask"], data["mask"][idx])
+    assert torch.equal(sample["next", "mask"], data["next", "mask"][idx])
+    assert torch.equal(sample["next", "pixels"], data["next", "pixels"][idx])
+    # The stored newest-frame mask is the object seen in that very frame (after warm-up).
+    pos = data["next", "position"][idx]
+    for j in range(len(idx)):
+        y, x = pos[j].tolist()
+        truth = torch.zeros(H, W, dtype=torch.uint8)
+        truth[y : y + SIDE, x : x + SIDE] = 1
+        m = sample["next", "mask"][j, -1]
+        if not m.all():  # not a warm-up frame
+            assert iou(m, truth) > 0.7
