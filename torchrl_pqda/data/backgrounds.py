@@ -175,7 +175,7 @@ def decode_video(
         >>> p = os.path.join(tempfile.mkdtemp(), "video0.mp4")
         >>> w = cv2.VideoWriter(p, cv2.VideoWriter_fourcc(*"mp4v"), 25, (32, 32))
         >>> for i in range(5):
-        ...     w.write(np.full((32, 32, 3), 50 * i, np.uint8))
+        ...     _ = w.write(np.full((32, 32, 3), 50 * i, np.uint8))
         >>> w.release()
         >>> decode_video(p, size=16).shape
         (5, 16, 16, 3)
@@ -340,8 +340,22 @@ class BackgroundSource:
             generator: CPU ``torch.Generator`` for the draw.
             device: device of the result; ``None`` is the pool's.
         """
-        idx = self.sample_indices(n, num_frames, generator)
-        if self.clip_lengths is None:
+        return self.take(self.sample_indices(n, num_frames, generator), size, device)
+
+    def take(
+        self,
+        idx: torch.Tensor,
+        size: int | Sequence[int] | None = None,
+        device: torch.device | str | None = None,
+    ) -> torch.Tensor:
+        """The pool frames at ``idx`` (``[n, num_frames]``, from :meth:`sample_indices`): uint8 ``[n, T, 3, H, W]``.
+
+        Splitting :meth:`sample` into a (locked, cheap) index draw and this gather lets a transform shared by
+        prefetch threads hold its generator lock only for the draw.
+        """
+        n, num_frames = idx.shape
+        if self.clip_lengths is None and bool((idx == idx[:, :1]).all()):
+            # a still image per sample: gather once, expand over the frames (no copy)
             out = self.pool[idx[:, 0].to(self.pool.device)][:, None].expand(n, num_frames, *self.pool.shape[1:])
         else:
             out = self.pool[idx.reshape(-1).to(self.pool.device)].view(n, num_frames, *self.pool.shape[1:])
@@ -486,7 +500,7 @@ class VideoFolderBackground(BackgroundSource):
         >>> d = tempfile.mkdtemp()
         >>> w = cv2.VideoWriter(os.path.join(d, "video0.mp4"), cv2.VideoWriter_fourcc(*"mp4v"), 25, (32, 32))
         >>> for i in range(6):
-        ...     w.write(np.full((32, 32, 3), 40 * i, np.uint8))
+        ...     _ = w.write(np.full((32, 32, 3), 40 * i, np.uint8))
         >>> w.release()
         >>> src = VideoFolderBackground(d, size=16)
         >>> src.sample(2, num_frames=3).shape

@@ -1,0 +1,256 @@
+"""The baseline augmentations of the paper's comparisons, in FBDA's shape (replay-buffer transforms, batched).
+
+- :class:`RandomOverlay` (SODA / SVEA): ``(1 - a) * obs + a * image``, ``a = 0.5``.
+- :class:`RandomConv` (DMC-GB's ``random_conv``): a random 3x3 convolution per sample, then a sigmoid.
+- :class:`BackgroundReplace` (SGQN-style, ablation "background-only aug"): keep the masked foreground, replace
+  the rest by a natural image / video frame.
+- :class:`ForegroundJitter` (ablation): colour-jitter the masked foreground, keep the background.
+
+All write ``out_key`` (default ``"pixels_aug"``), leave the clean pixels untouched, use one set of random
+parameters per sample shared by its stacked frames, and raise when used inside a ``TransformedEnv``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+
+import torch
+import torch.nn.functional as F
+from tensordict import TensorDictBase
+from tensordict.utils import NestedKey
+
+from torchrl_pqda.data.backgrounds import BackgroundSource
+from torchrl_pqda.transforms._sampling import SamplingTransform, check_uint8_frames
+from torchrl_pqda.transforms.color_jitter import DEFAULT_JITTER
+from torchrl_pqda.transforms.fbda import BackgroundSpec, FBDATransform, _LazyBackground
+
+__all__ = ["BackgroundReplace", "ForegroundJitter", "RandomConv", "RandomOverlay"]
+
+
+class RandomOverlay(SamplingTransform):
+    """SODA / SVEA random overlay: ``out = (1 - alpha) * obs + alpha * image``, one image per sample.
+
+    As in DMC-GB's ``random_overlay``, one image is drawn per sample and blended into all of its stacked frames
+    (a video source gives consecutive frames instead).
+
+    Args:
+        pixels_key: uint8 ``[*B, 3k, H, W]`` frames.
+        out_key: where the overlaid frames go (uint8, same shape).
+        background: a :class:`~torchrl_pqda.data.backgrounds.BackgroundSource` or a value for
+            :func:`~torchrl_pqda.data.backgrounds.make_background` (default ``"skimage"``).
+        alpha: blend weight of the image, in ``[0, 1]`` (SVEA: 0.5).
+        pool_size: pool size when ``background`` is built from a config value.
+        seed: seed of the transform's generator.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl_pqda.data.backgrounds import default_background
+        >>> td = TensorDict(pixels=torch.zeros(2, 9, 84, 84, dtype=torch.uint8), batch_size=[2])
+        >>> out = RandomOverlay(background=default_background(pool_size=8), seed=0)(td)
+        >>> out["pixels_aug"].dtype, bool(out["pixels_aug"].max() <= 128)
+        (torch.uint8, True)
+    """
+
+    def __init__(
+        self,
+        pixels_key: NestedKey = "pixels",
+        out_key: NestedKey = "pixels_aug",
+        background: BackgroundSpec = "skimage",
+        alpha: float = 0.5,
+        pool_size: int = 1024,
+        seed: int | None = None,
+    ) -> None:
+        if not isinstance(alpha, (int, float)) or not 0.0 <= alpha <= 1.0:
+            raise ValueError(f"alpha must be a float in [0, 1], got {alpha!r}")
+        if background is None:
+            raise ValueError("RandomOverlay needs a background source, got None")
+        if out_key == pixels_key:
+            raise ValueError(f"out_key {out_key!r} must differ from pixels_key: the clean frames are kept")
+        super().__init__(in_keys=[pixels_key], out_keys=[out_key], seed=seed)
+        self.pixels_key = pixels_key
+        self.out_key = out_key
+        self.alpha = float(alpha)
+        self._background = _LazyBackground(background, pool_size=pool_size, seed=0 if seed is None else seed)
+
+    @property
+    def background(self) -> BackgroundSource | None:
+        return self._background.source
+
+    def _augment(self, tensordict: TensorDictBase) -> TensorDictBase:
+        pixels = check_uint8_frames(tensordict.get(self.pixels_key), self.pixels_key, multiple_of=3)
+        *_, c, h, w = pixels.shape
+        n, k = pixels[..., 0, 0, 0].numel(), c // 3
+        source = self._background.get((h, w))
+        idx = self._draw(lambda g: source.sample_indices(n, k, g))
+        img = source.take(idx, (h, w), pixels.device).reshape(n, k, 3, h, w)
+        x = pixels.reshape(n, k, 3, h, w)
+        out = torch.lerp(x.float(), img.float(), self.alpha).add_(0.5).to(torch.uint8)  # rounded, in [0, 255]
+        tensordict.set(self.out_key, out.reshape(pixels.shape))
+        return tensordict
+
+    def extra_repr(self) -> str:
+        return f"pixels_key={self.pixels_key!r}, out_key={self.out_key!r}, alpha={self.alpha}"
+
+
+class RandomConv(SamplingTransform):
+    """DMC-GB random convolution (Lee et al. 2020, as in DMC-GB's ``random_conv``), batched.
+
+    Per sample: weights ``W ~ N(0, 1)`` of shape ``[3, 3, 3, 3]`` (RGB -> RGB, 3x3 kernel), applied to each of its
+    stacked frames (scaled to ``[0, 1]``, replicate padding 1), then ``sigmoid(.) * 255``. All samples run as one
+    grouped convolution. uint8 in, uint8 out.
+
+    Args:
+        pixels_key: uint8 ``[*B, 3k, H, W]`` frames.
+        out_key: where the result goes.
+        kernel_size: odd kernel size (DMC-GB: 3).
+        seed: seed of the transform's generator.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> td = TensorDict(pixels=torch.randint(0, 256, (2, 9, 84, 84), dtype=torch.uint8), batch_size=[2])
+        >>> RandomConv(seed=0)(td)["pixels_aug"].shape
+        torch.Size([2, 9, 84, 84])
+    """
+
+    def __init__(
+        self,
+        pixels_key: NestedKey = "pixels",
+        out_key: NestedKey = "pixels_aug",
+        kernel_size: int = 3,
+        seed: int | None = None,
+    ) -> None:
+        if not isinstance(kernel_size, int) or kernel_size < 1 or kernel_size % 2 == 0:
+            raise ValueError(f"kernel_size must be an odd int >= 1, got {kernel_size!r}")
+        if out_key == pixels_key:
+            raise ValueError(f"out_key {out_key!r} must differ from pixels_key: the clean frames are kept")
+        super().__init__(in_keys=[pixels_key], out_keys=[out_key], seed=seed)
+        self.pixels_key = pixels_key
+        self.out_key = out_key
+        self.kernel_size = kernel_size
+
+    def _augment(self, tensordict: TensorDictBase) -> TensorDictBase:
+        pixels = check_uint8_frames(tensordict.get(self.pixels_key), self.pixels_key, multiple_of=3)
+        *_, c, h, w = pixels.shape
+        n, k, ks = pixels[..., 0, 0, 0].numel(), c // 3, self.kernel_size
+        weights = self._draw(lambda g: torch.randn(n * 3, 3, ks, ks, generator=g)).to(pixels.device)
+        # [n, k, 3, H, W] -> [k, n*3, H, W]: each frame index is one "batch" of a grouped conv with n groups
+        x = pixels.reshape(n, k, 3, h, w).transpose(0, 1).reshape(k, n * 3, h, w).float().div_(255.0)
+        x = F.pad(x, [ks // 2] * 4, mode="replicate")
+        y = torch.sigmoid_(F.conv2d(x, weights, groups=n)).mul_(255.0).add_(0.5).to(torch.uint8)
+        out = y.view(k, n, 3, h, w).transpose(0, 1).reshape(pixels.shape)
+        tensordict.set(self.out_key, out)
+        return tensordict
+
+    def extra_repr(self) -> str:
+        return f"pixels_key={self.pixels_key!r}, out_key={self.out_key!r}, kernel_size={self.kernel_size}"
+
+
+class BackgroundReplace(FBDATransform):
+    """Background-only augmentation (SGQN-style; the paper's "background-only aug" ablation, Table 5).
+
+    Keeps the masked foreground as it is and replaces the background (``mask == 0``) by a natural image or video
+    frame: :class:`~torchrl_pqda.transforms.fbda.FBDATransform` without the colour jitter.
+
+    Args:
+        pixels_key: uint8 ``[*B, 3k, H, W]`` frames.
+        mask_key: uint8 ``[*B, k, H, W]`` masks (1 = foreground).
+        out_key: where the result goes.
+        background: a background source or a value for ``make_background`` (default ``"skimage"``).
+        pool_size: pool size when ``background`` is built from a config value.
+        seed: seed of the transform's generator.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl_pqda.data.backgrounds import default_background
+        >>> td = TensorDict(
+        ...     pixels=torch.randint(0, 256, (2, 9, 84, 84), dtype=torch.uint8),
+        ...     mask=torch.ones(2, 3, 84, 84, dtype=torch.uint8),
+        ...     batch_size=[2],
+        ... )
+        >>> out = BackgroundReplace(background=default_background(pool_size=8), seed=0)(td)
+        >>> bool((out["pixels_aug"] == out["pixels"]).all())  # all foreground: nothing replaced
+        True
+    """
+
+    def __init__(
+        self,
+        pixels_key: NestedKey = "pixels",
+        mask_key: NestedKey = "mask",
+        out_key: NestedKey = "pixels_aug",
+        background: BackgroundSource | str | os.PathLike = "skimage",
+        pool_size: int = 1024,
+        seed: int | None = None,
+    ) -> None:
+        if background is None:
+            raise ValueError("BackgroundReplace needs a background source, got None")
+        super().__init__(
+            pixels_key=pixels_key,
+            mask_key=mask_key,
+            out_key=out_key,
+            background=background,
+            jitter="none",
+            pool_size=pool_size,
+            seed=seed,
+        )
+
+
+class ForegroundJitter(FBDATransform):
+    """Foreground-only colour jitter (ablation): jitter the masked foreground, keep the original background.
+
+    :class:`~torchrl_pqda.transforms.fbda.FBDATransform` with ``background=None``; same jitter ranges and
+    ``jitter`` modes.
+
+    Args:
+        pixels_key: uint8 ``[*B, 3k, H, W]`` frames.
+        mask_key: uint8 ``[*B, k, H, W]`` masks (1 = foreground).
+        out_key: where the result goes.
+        brightness: see ``FBDATransform``.
+        contrast: see ``FBDATransform``.
+        saturation: see ``FBDATransform``.
+        hue: see ``FBDATransform``.
+        jitter: ``"matrix"`` (fast, approximate hue) or ``"hsv"`` (exact).
+        seed: seed of the transform's generator.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> td = TensorDict(
+        ...     pixels=torch.randint(0, 256, (2, 9, 84, 84), dtype=torch.uint8),
+        ...     mask=torch.zeros(2, 3, 84, 84, dtype=torch.uint8),
+        ...     batch_size=[2],
+        ... )
+        >>> out = ForegroundJitter(seed=0)(td)
+        >>> bool((out["pixels_aug"] == out["pixels"]).all())  # no foreground: nothing changes
+        True
+    """
+
+    def __init__(
+        self,
+        pixels_key: NestedKey = "pixels",
+        mask_key: NestedKey = "mask",
+        out_key: NestedKey = "pixels_aug",
+        brightness: float | Sequence[float] = DEFAULT_JITTER["brightness"],
+        contrast: float | Sequence[float] = DEFAULT_JITTER["contrast"],
+        saturation: float | Sequence[float] = DEFAULT_JITTER["saturation"],
+        hue: float | Sequence[float] = DEFAULT_JITTER["hue"],
+        jitter: str = "matrix",
+        seed: int | None = None,
+    ) -> None:
+        if jitter not in ("matrix", "hsv"):
+            raise ValueError(f"ForegroundJitter: jitter must be 'matrix' or 'hsv', got {jitter!r}")
+        super().__init__(
+            pixels_key=pixels_key,
+            mask_key=mask_key,
+            out_key=out_key,
+            background=None,
+            brightness=brightness,
+            contrast=contrast,
+            saturation=saturation,
+            hue=hue,
+            jitter=jitter,  # type: ignore[arg-type]
+            seed=seed,
+        )
