@@ -67,7 +67,7 @@ class JitterParams(NamedTuple):
 def jitter_range(
     value: float | Sequence[float], name: str, center: float = 1.0, bound: tuple[float, float] = (0.0, math.inf)
 ) -> tuple[float, float]:
-    """torchvision's range convention: ``x`` means ``[center - x, center + x]`` (clipped to ``bound``), or ``(lo, hi)``.
+    """torchvision's range convention: ``x`` means ``[center - x, center + x]`` (a factor's low end clipped at 0), or ``(lo, hi)``.
 
     Raises:
         ValueError: a negative ``x``, ``lo > hi``, or a range outside ``bound`` (the message names ``name``).
@@ -82,8 +82,8 @@ def jitter_range(
         if value < 0:
             raise ValueError(f"{name}: a single value must be >= 0, got {value!r}")
         lo, hi = center - value, center + value
-        lo = max(lo, bound[0])
-        hi = min(hi, bound[1])
+        if bound[0] == 0.0:  # factors: torchvision clips 1 - x at 0; hue ranges beyond +-0.5 are an error
+            lo = max(lo, 0.0)
     else:
         try:
             lo, hi = (float(v) for v in value)  # type: ignore[union-attr]
