@@ -31,6 +31,8 @@ import torchrl_pqda  # noqa: F401, I001  (sets MUJOCO_GL before dm_control is im
 from dm_control import suite
 from dm_control.suite.wrappers import pixels
 
+from torchrl_pqda.envs.distractions import DistractionFactory, parse_mode
+
 # DMControl-GB action repeats (Hansen et al.): cartpole 8, finger 2, everything else 4.
 TASKS: dict[str, dict] = {
     "cartpole-swingup": {"action_repeat": 8},
@@ -164,6 +166,9 @@ def make_env(
     distraction: FrameDistraction | Callable[[], FrameDistraction] | None = None,
     num_envs: int = 1,
     device: torch.device | str = "cpu",
+    mode: str = "train",
+    video_dir: str | None = None,
+    color_file: str | None = None,
 ) -> EnvBase:
     """A pixel DMControl env with DMControl-GB's defaults, as a TorchRL env.
 
@@ -185,6 +190,14 @@ def make_env(
         num_envs: ``> 1`` returns a :class:`~torchrl.envs.ParallelEnv` of that many workers, each with its
             own transforms (and its own mask model).
         device: device of the env's outputs.
+        mode: the benchmark look, one of :data:`~torchrl_pqda.envs.distractions.MODES`: ``"train"`` (default),
+            DMControl-GB's ``color_easy``, ``color_hard``, ``video_easy``, ``video_hard``, or the CVDMC grid
+            ``cvdmc_{color_easy,color_hard}_{video_easy,video_hard}``; seeded with the env's seed (see
+            :mod:`torchrl_pqda.envs.distractions`). Not combinable with ``distraction``.
+        video_dir: video source of the video modes: a folder of ``video{i}.mp4`` clips (DMC-GB's layout) or a
+            DAVIS-style folder of frame folders; ``None`` is the embedded default (moving photo crops).
+        color_file: DMC-GB's exact colour sets (``color_easy.pt`` / ``color_hard.pt``) for the colour modes;
+            ``None`` draws from the seeded noise model.
 
     Returns:
         A ``TransformedEnv`` (or a ``ParallelEnv`` of them) with ``"pixels"`` uint8
@@ -200,6 +213,11 @@ def make_env(
     if frame_stack < 1:
         raise ValueError(f"frame_stack must be >= 1, got {frame_stack}.")
     parse_task(task)
+    parse_mode(mode)
+    if mode != "train":
+        if distraction is not None:
+            raise ValueError(f"Pass either mode={mode!r} or a distraction, not both (got {distraction!r}).")
+        distraction = DistractionFactory(mode, video_dir=video_dir, color_file=color_file)  # validates inputs
     kwargs = dict(
         task=task, frame_stack=frame_stack, action_repeat=action_repeat, image_size=image_size,
         camera_id=camera_id, render_quality=render_quality, mask=mask, distraction=distraction,
@@ -212,7 +230,11 @@ def make_env(
                     f"With num_envs={num_envs}, pass {name} as a factory (a callable returning a new one "
                     f"per worker), got {kwargs[name]!r}."
                 )
-        env = ParallelEnv(num_envs, functools.partial(_make_single_env, seed=seed, **kwargs))
+        # worker i gets seed + i at construction too (a mode's distraction is seeded when it is built)
+        env = ParallelEnv(
+            num_envs, functools.partial(_make_single_env, **kwargs),
+            create_env_kwargs=[{"seed": seed + i} for i in range(num_envs)],
+        )
         env.set_seed(seed)
         return env
     return _make_single_env(seed=seed, **kwargs)
@@ -230,7 +252,9 @@ def _make_single_env(
     distraction,
     device,
 ) -> TransformedEnv:
-    if distraction is not None and not hasattr(distraction, "apply"):
+    if isinstance(distraction, DistractionFactory):
+        distraction = distraction(seed)
+    elif distraction is not None and not hasattr(distraction, "apply"):
         distraction = distraction()
     base = make_dmc_base_env(
         task, seed, action_repeat=action_repeat, image_size=image_size, camera_id=camera_id,
