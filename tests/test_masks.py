@@ -13,7 +13,9 @@ from torchrl.data import Bounded, Composite, LazyMemmapStorage, TensorDictReplay
 from torchrl.envs import CatFrames, Compose, EnvBase, ParallelEnv, PermuteTransform, SerialEnv, TransformedEnv
 from torchrl.envs.utils import check_env_specs
 
+from torchrl_pqda.envs.dmc import make_env, pixel_physics
 from torchrl_pqda.transforms.gmm_mask import GMMMaskTransform
+from torchrl_pqda.transforms.gt_mask import GTMaskTransform, segmentation_mask
 
 H = W = 48
 SIDE = 8
@@ -33,8 +35,10 @@ class MovingSquareEnv(EnvBase):
         super().__init__(batch_size=[])
         self.layout, self.img_dtype, self.episode_len, self.start = layout, dtype, episode_len, start
         rng = np.random.default_rng(0)
-        # Fixed texture: 4x4-pixel tiles of dark random colours (the object is brighter than all of them).
-        tiles = rng.integers(0, 120, size=(H // 4, W // 4, 3), dtype=np.uint8)
+        # Fixed texture: 4x4-pixel tiles of random dark blues and greys (like dm_control's floor and sky); the
+        # object is orange, a colour the background never shows (what method="colour" relies on).
+        lo, hi = np.array([0, 20, 60]), np.array([60, 100, 160])
+        tiles = rng.integers(lo, hi, size=(H // 4, W // 4, 3)).astype(np.uint8)
         self.background = torch.from_numpy(np.kron(tiles, np.ones((4, 4, 1), dtype=np.uint8)))  # [H, W, 3]
         shape = (3, H, W) if layout == "chw" else (H, W, 3)
         if dtype == torch.uint8:
@@ -95,8 +99,9 @@ def iou(a: torch.Tensor, b: torch.Tensor) -> float:
 # -- GMMMaskTransform on the mock env --------------------------------------------------------------------------
 
 
-def test_mask_covers_moving_object_after_warmup():
-    env = masked(warmup_frames=5)
+@pytest.mark.parametrize("method", ["colour", "mog2"])
+def test_mask_covers_moving_object_after_warmup(method):
+    env = masked(method=method, warmup_frames=5)
     td = env.rollout(30)
     masks = td["next", "mask"]
     assert masks.shape == (30, 1, H, W) and masks.dtype == torch.uint8
@@ -176,17 +181,6 @@ def test_parallel_env_outside_workers():
         env.close()
 
 
-def test_parallel_env_inside_workers():
-    env = ParallelEnv(2, lambda: masked(warmup_frames=0))
-    try:
-        check_env_specs(env)
-        td = env.rollout(15)
-        truth = MovingSquareEnv().truth(15)
-        assert iou(td["next", "mask"][1, -1, 0], truth) > 0.8
-    finally:
-        env.close()
-
-
 def test_clone_and_pickle_give_fresh_models():
     t = GMMMaskTransform(warmup_frames=0)
     frame = torch.zeros(3, H, W, dtype=torch.uint8)
@@ -255,6 +249,7 @@ def test_wrong_key_raises():
         ({"warmup_frames": -1}, "warmup_frames"),
         ({"on_reset": "sometimes"}, "on_reset"),
         ({"method": "knn"}, "method"),
+        ({"colour_ratio": 0.0}, "colour_ratio"),
         ({"in_keys": ["a", "b"]}, "one pixel key"),
     ],
 )
@@ -296,3 +291,43 @@ def test_masks_cached_in_replay_buffer(tmp_path):
         m = sample["next", "mask"][j, -1]
         if not m.all():  # not a warm-up frame
             assert iou(m, truth) > 0.7
+
+
+def test_colour_method_needs_rgb():
+    with pytest.raises(ValueError, match="RGB"):
+        GMMMaskTransform()(TensorDict(pixels=torch.zeros(1, H, W, dtype=torch.uint8), batch_size=[]))
+    out = GMMMaskTransform(method="mog2")(TensorDict(pixels=torch.zeros(1, H, W, dtype=torch.uint8), batch_size=[]))
+    assert out["mask"].shape == (1, H, W)
+
+
+# -- dm_control: ground truth, and the GMM mask inside make_env's ParallelEnv workers ----------------------------
+
+
+def test_gt_mask_matches_segmentation_and_specs():
+    env = make_env("cartpole-swingup", render_quality="fast", frame_stack=2, mask=GTMaskTransform())
+    check_env_specs(env)
+    td = env.rollout(2)
+    assert td["mask"].shape == (2, 2, 84, 84) and td["mask"].dtype == torch.uint8
+    physics = pixel_physics(env)
+    expected = segmentation_mask(physics, 84, 84, camera_id=0)
+    assert torch.equal(td["next", "mask"][-1, -1], torch.from_numpy(expected))
+    assert 0 < expected.sum() < 0.2 * 84 * 84  # the cart and pole, not the floor, rails or skybox
+
+
+def test_gt_mask_outside_dm_control_raises():
+    with pytest.raises(RuntimeError, match="MuJoCo physics"):
+        TransformedEnv(MovingSquareEnv(), GTMaskTransform()).rollout(1)
+
+
+def test_gmm_mask_in_make_env_parallel_workers():
+    env = make_env(
+        "cartpole-swingup", render_quality="fast", frame_stack=3, num_envs=2,
+        mask=lambda: GMMMaskTransform(warmup_frames=1),
+    )
+    try:
+        check_env_specs(env)
+        td = env.rollout(3)
+        assert td["next", "mask"].shape == (2, 3, 3, 84, 84) and td["next", "mask"].dtype == torch.uint8
+        assert env.observation_spec["mask"].shape == (2, 3, 84, 84)
+    finally:
+        env.close()

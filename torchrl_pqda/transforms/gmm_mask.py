@@ -13,11 +13,11 @@ from torchrl.data import Bounded, Composite
 from torchrl.envs import Transform
 from torchrl.envs.transforms.utils import _get_reset
 
-from torchrl_pqda.transforms._background_model import MOG2Model, MOG2Params, ShadowHandling
+from torchrl_pqda.transforms._background_model import ColourMotionModel, MOG2Model, MOG2Params, ShadowHandling
 
 __all__ = ["GMMMaskTransform"]
 
-MaskMethod = Literal["mog2"]
+MaskMethod = Literal["colour", "mog2"]
 OnReset = Literal["keep", "fresh"]
 WarmupMask = Literal["foreground", "background", "model"]
 
@@ -46,7 +46,12 @@ class GMMMaskTransform(Transform):
     Args:
         in_keys: the pixel key, one key. Defaults to ``["pixels"]``.
         out_keys: the mask key, one key. Defaults to ``["mask"]``.
-        method: the background model. ``"mog2"``: OpenCV's MOG2, the paper's mask.
+        method: the background model. ``"colour"`` (default): MOG2's per-pixel motion cue pooled over a
+            global chromaticity histogram learnt online (see
+            :class:`~torchrl_pqda.transforms._background_model.ColourMotionModel`); mean IoU 0.77-0.83 against
+            the ground truth on five DMC tasks at under 1 ms per 84x84 frame (``bench/mask_quality.py``,
+            ``results/masks/quality.md``). ``"mog2"``: OpenCV's MOG2 alone, the paper's mask (eq. 1-2; IoU
+            0.2-0.5 on the same frames, because tracking cameras slide the floor). ``"colour"`` needs RGB.
         history: ``T`` in eq. 2, frames the background mixture is estimated from (OpenCV default 500).
         var_threshold: ``c_thr`` in eq. 1, MOG2's squared Mahalanobis threshold (OpenCV default 16).
         n_mixtures: ``M`` in eq. 2, Gaussian components per pixel (OpenCV default 5).
@@ -54,6 +59,8 @@ class GMMMaskTransform(Transform):
             ``1 / min(frames seen, T)``.
         detect_shadows: let MOG2 label shadows (darker copies of the background) separately.
         shadows: whether a detected shadow counts as ``"background"`` (default) or ``"foreground"``.
+        colour_ratio: ``"colour"`` only: how many times the background's motion rate a colour's rate must
+            exceed to be foreground.
         warmup_frames: frames a fresh model sees before its mask is used. The paper leaves warm-up open;
             during it the transform writes ``warmup_mask``.
         warmup_mask: the mask written during warm-up: ``"foreground"`` (all ones, default: augmentation then
@@ -65,7 +72,7 @@ class GMMMaskTransform(Transform):
     Examples:
         >>> import torch
         >>> from tensordict import TensorDict
-        >>> t = GMMMaskTransform(warmup_frames=0)
+        >>> t = GMMMaskTransform(method="mog2", warmup_frames=0)
         >>> frame = torch.zeros(3, 32, 32, dtype=torch.uint8)
         >>> for _ in range(20):  # a still, black background
         ...     out = t(TensorDict(pixels=frame.clone(), batch_size=[]))
@@ -80,13 +87,14 @@ class GMMMaskTransform(Transform):
         in_keys: Sequence[NestedKey] | None = None,
         out_keys: Sequence[NestedKey] | None = None,
         *,
-        method: MaskMethod = "mog2",
+        method: MaskMethod = "colour",
         history: int = 500,
         var_threshold: float = 16.0,
         n_mixtures: int = 5,
         learning_rate: float = -1.0,
         detect_shadows: bool = True,
         shadows: ShadowHandling = "background",
+        colour_ratio: float = 3.0,
         warmup_frames: int = 10,
         warmup_mask: WarmupMask = "foreground",
         on_reset: OnReset = "keep",
@@ -99,8 +107,10 @@ class GMMMaskTransform(Transform):
                 f"GMMMaskTransform takes one pixel key and one mask key, got in_keys={in_keys}, "
                 f"out_keys={out_keys}."
             )
-        if method not in ("mog2",):
-            raise ValueError(f"method must be 'mog2', got {method!r}.")
+        if method not in ("colour", "mog2"):
+            raise ValueError(f"method must be 'colour' or 'mog2', got {method!r}.")
+        if colour_ratio <= 0:
+            raise ValueError(f"colour_ratio must be > 0, got {colour_ratio}.")
         if warmup_frames < 0:
             raise ValueError(f"warmup_frames must be >= 0, got {warmup_frames}.")
         if warmup_mask not in ("foreground", "background", "model"):
@@ -113,6 +123,7 @@ class GMMMaskTransform(Transform):
             history=history, var_threshold=var_threshold, n_mixtures=n_mixtures,
             learning_rate=learning_rate, detect_shadows=detect_shadows, shadows=shadows,
         )
+        self.colour_ratio = colour_ratio
         self.warmup_frames = warmup_frames
         self.warmup_mask = warmup_mask
         self.on_reset = on_reset
@@ -129,6 +140,8 @@ class GMMMaskTransform(Transform):
         self._last_mask: torch.Tensor | None = None  # [N, 1, H, W], for rows a partial reset leaves alone
 
     def _new_model(self):
+        if self.method == "colour":
+            return ColourMotionModel(self.mog2_params, ratio=self.colour_ratio)
         return MOG2Model(self.mog2_params)
 
     def reset_models(self) -> None:
@@ -183,6 +196,8 @@ class GMMMaskTransform(Transform):
                 f"{list(tensordict.keys(include_nested=True, leaves_only=True))}. Pass in_keys=[...]."
             )
         self._check_pixels(pixels)
+        if self.method == "colour" and pixels.shape[-3] != 3:
+            raise ValueError(f"method='colour' needs RGB pixels at {key!r}, got {pixels.shape[-3]} channel(s).")
         return pixels
 
     # -- masks -----------------------------------------------------------------------------------------------
