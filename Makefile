@@ -1,0 +1,45 @@
+# torchrl-pqda: `make train` and `make test` set up .venv on first use, then run.
+# torch is installed first, on its own: a torch the user already has (system site-packages) is kept;
+# otherwise TORCH_SPEC is installed (the CPU wheel 2.13.0 on our machines). Then the package, editable.
+
+VENV ?= .venv
+PYTHON ?= python3
+TORCH_SPEC ?= torch==2.13.0
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+ARGS ?=
+
+.PHONY: setup train test bench lint clean eval-cvdmc
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	@if [ ! -x $(PY) ]; then \
+	  if $(PYTHON) -c "import torch" 2>/dev/null; then \
+	    echo "Using the torch already installed for $(PYTHON) (system site-packages)"; \
+	    $(PYTHON) -m venv --system-site-packages $(VENV); \
+	  else \
+	    $(PYTHON) -m venv $(VENV); \
+	  fi; \
+	fi
+	$(PY) -m pip install -q --upgrade pip
+	@$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install -q "$(TORCH_SPEC)"
+	$(PY) -m pip install -q -e ".[dev]"
+	@touch $(STAMP)
+
+train: $(STAMP)
+	$(PY) recipes/pqda_sac.py $(ARGS)
+
+test: $(STAMP)
+	$(PY) -m pytest -q $(ARGS)
+
+bench: $(STAMP)
+	$(PY) bench/update_speed.py
+	$(PY) bench/augment_speed.py
+	$(PY) bench/mask_quality.py
+
+lint: $(STAMP)
+	$(PY) -m ruff check torchrl_pqda recipes bench tests
+
+clean:
+	rm -rf $(VENV) runs outputs .pytest_cache

@@ -1,0 +1,7 @@
+# SAC from pixels, no augmentation (Haarnoja et al.; DMControl-GB's SAC baseline)
+name: sac
+mask: none            # no foreground mask at collection
+shift: false          # no random shift
+augment: none         # no augmented view
+consistency: none     # plain SAC critic loss
+lmbda: 0.0            # unused

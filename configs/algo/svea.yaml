@@ -1,0 +1,7 @@
+# SVEA (Hansen et al. 2021): random shift + random overlay, joint clean/augmented critic loss
+name: svea
+mask: none
+shift: true
+augment: overlay      # (1 - a) * obs + a * natural image, a = augment.overlay_alpha
+consistency: svea     # Q(Aug(s), a) regresses to the clean TD target
+lmbda: 1.0            # SVEA alpha = beta = 0.5 on the concatenated batch == equal weights here

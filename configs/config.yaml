@@ -1,0 +1,85 @@
+# PQDA / pixel-SAC training recipe: `python recipes/pqda_sac.py [algo=sac] [task=walker-walk] [budget=paper] ...`
+defaults:
+  - task: cartpole-swingup  # configs/task/*.yaml: task name and its action repeat
+  - algo: pqda              # configs/algo/*.yaml: pqda (default), sac, drq, svea, and the paper's ablations
+  - budget: cpu             # configs/budget/*.yaml: cpu (finishes on a laptop CPU) or paper (500k frames)
+  - _self_
+
+seed: 0                     # train seed; the eval env uses seed + eval.seed_offset
+device: auto                # auto (cuda if available), cpu, cuda, cuda:1, ...
+threads: null               # torch CPU threads (null: torch's default); 1 per run when running several
+run_dir: runs/${algo.name}-${task.name}-s${seed}  # logs, checkpoint and buffer of this run
+resume: false               # continue the run saved in run_dir (checkpoint + replay buffer)
+
+env:
+  task: ${task.name}        # dm_control "domain-task"
+  action_repeat: ${task.action_repeat}  # physics steps per agent step (DMC-GB: cartpole 8, finger 2, else 4)
+  frame_stack: 3            # stacked frames (CatFrames)
+  image_size: 84            # rendered height and width
+  render_quality: ${budget.render_quality}  # standard (benchmark look) or fast (not comparable with papers)
+
+agent:
+  encoder_layers: 4         # conv layers (4 SAC-AE/DrQ, 11 DMC-GB)
+  num_filters: 32           # filters per conv layer
+  feature_dim: 50           # encoder feature size
+  hidden_dim: 1024          # actor/critic head width
+  actor_lr: 1e-3            # Adam (0.9, 0.999)
+  critic_lr: 1e-3           # Adam (0.9, 0.999); also steps the encoder
+  alpha_lr: 1e-4            # Adam (0.5, 0.999)
+  init_temperature: 0.1     # initial alpha
+  gamma: 0.99               # discount
+  critic_tau: 0.01          # target Q soft update
+  encoder_tau: 0.05         # target encoder soft update
+  actor_update_freq: 2      # actor and alpha step every N updates
+  target_update_freq: 2     # target networks update every N updates
+  consistency: ${algo.consistency}  # none | paqc (eq. 5) | q_orig (eq. 4) | svea
+  lmbda: ${algo.lmbda}      # weight of the consistency term: L_critic = L_Q + lambda * L_cons
+  detach_clean_q: true      # Q(s, a) is the (detached) target side of L_PAQC
+  detach_policy_action: true  # a' = mu(Aug(s)) sends no gradient to the actor
+  reduce_heads: mean        # mean over Q heads (eq. 5) or min
+
+buffer:
+  capacity: ${budget.buffer_capacity}  # transitions kept; ~127 KB each at 84x84x9 (169 KB with masks)
+  batch_size: ${budget.batch_size}     # transitions per update (DMC-GB: 128)
+  scratch_dir: null         # memmap folder (null: a temporary folder; resume saves a copy in run_dir)
+  prefetch: 2               # batches sampled (and augmented) ahead in background threads
+
+collect:
+  frames: ${budget.frames}  # environment frames in total (agent steps x action repeat), DMC-GB's unit
+  seed_frames: ${budget.seed_frames}  # frames of uniform random actions before the first update
+  frames_per_batch: 1       # agent steps per collector batch
+  utd: 1.0                  # updates per agent step after the seed frames (DMC-GB: 1)
+
+mask:
+  kind: ${algo.mask}        # none | gmm | gt: foreground mask computed at collection, stored in the buffer
+  method: mog2              # GMM mask method (see GMMMaskTransform: mog2 is the paper's MOG2)
+
+augment:
+  shift: ${algo.shift}      # DrQ random shift (pad 4) of pixels (+mask) and next pixels at sampling
+  kind: ${algo.augment}     # none | fbda | overlay | bg_only | fg_jitter | conv -> writes pixels_aug
+  background: skimage       # skimage (bundled photographs), or a folder of images / DMC-GB videos
+  pool_size: 512            # background images/frames decoded into the in-memory pool
+  overlay_alpha: 0.5        # RandomOverlay mixing weight (SVEA/SODA)
+
+eval:
+  every_frames: ${budget.eval_every_frames}  # evaluate every N environment frames
+  episodes: ${budget.eval_episodes}          # episodes per evaluation (deterministic policy)
+  seed_offset: 42           # eval env seed = seed + 42 (DMC-GB)
+  modes: []                 # extra test modes evaluated each time (e.g. [video_hard, color_hard])
+  video_dir: null           # DMC-GB video_{easy,hard} folder for video modes (null: embedded default)
+  save_video: false         # write an mp4 of the first eval episode
+
+logger:
+  backend: csv              # csv | tensorboard | wandb (offline unless WANDB_MODE is set)
+  project: torchrl-pqda     # wandb project / experiment group
+  log_every: 100            # log update metrics every N updates
+
+checkpoint:
+  every_frames: ${budget.checkpoint_every_frames}  # save checkpoint + replay buffer every N frames
+  save_buffer: true         # include the replay buffer (needed to resume exactly; large on disk)
+
+hydra:
+  run:
+    dir: ${run_dir}/hydra
+  job:
+    chdir: false

@@ -1,0 +1,3 @@
+# cartpole-swingup: DMControl-GB action repeat
+name: cartpole-swingup
+action_repeat: 8  # physics steps per agent step

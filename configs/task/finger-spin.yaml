@@ -1,0 +1,3 @@
+# finger-spin: DMControl-GB action repeat
+name: finger-spin
+action_repeat: 2  # physics steps per agent step

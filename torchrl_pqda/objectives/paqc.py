@@ -1,0 +1,203 @@
+"""Policy-aligned Q-consistency (PAQC, eq. 5) on top of TorchRL's ``SACLoss``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn.common import NestedKey
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.objectives.utils import distance_loss
+
+from torchrl_pqda.objectives.pixel_sac import PixelSACLoss
+
+Consistency = Literal["paqc", "q_orig", "svea", "none"]
+
+
+class PAQCLoss(PixelSACLoss):
+    r"""SAC with a Q-consistency term between clean and augmented observations.
+
+    ``L_critic = L_Q + lambda * L_cons`` (the paper's critic objective) where, per ``consistency``:
+
+    - ``"paqc"`` (eq. 5): ``L_PAQC = E[(Q(s, a) - Q(Aug(s), a'))^2]`` with ``a' = mu(Aug(s))`` the
+      deterministic mean of the *current* policy on the augmented observation;
+    - ``"q_orig"`` (eq. 4): the same with the buffer action ``a`` on both sides (SGQN/SMG style);
+    - ``"svea"``: SVEA's augmented critic loss, ``E[(Q(Aug(s), a) - y)^2]`` with ``y`` the TD target
+      (Hansen et al. 2021), written as ``loss_svea``;
+    - ``"none"``: plain pixel SAC (the output has no consistency term).
+
+    The augmented observation is read from ``tensor_keys.observation_aug`` and substituted for
+    ``tensor_keys.observation`` (the key the actor and Q networks read: encoder features by default, or
+    pixels if the encoder lives inside the networks). ``Q(s, a)`` is the one the critic loss computes: the
+    clean and augmented rows go through the twin Q heads in one batched call, so no Q (or encoder) pass is
+    repeated.
+
+    Choices the paper leaves open, with our defaults:
+
+    - ``detach_clean_q=True``: ``Q(s, a)`` is the target side of the consistency term (no gradient), so
+      ``L_PAQC`` pulls the augmented Q towards the clean one and not the reverse. With ``False`` both sides
+      get gradient.
+    - ``detach_policy_action=True``: ``a'`` carries no gradient to the actor (``L_PAQC`` is a critic loss).
+      With ``False``, ``L_PAQC`` also reaches the actor parameters through ``a'``. In both cases the actor
+      reads detached features, so this path never reaches the encoder.
+    - ``reduce_heads="mean"``: the squared gap is averaged over the Q heads ("mean over both Q heads");
+      ``"min"`` compares ``min_i Q_i`` on both sides instead.
+
+    Args:
+        actor_network, qvalue_network: as for :class:`~torchrl.objectives.SACLoss` (actor and Q heads reading
+            ``tensor_keys.observation``).
+        consistency: which consistency term (see above).
+        lmbda: the weight ``lambda``; ``loss_paqc`` (or ``loss_svea``) is returned already multiplied by it,
+            so that the sum of the ``loss_*`` entries is the full objective.
+        detach_clean_q, detach_policy_action, reduce_heads: see above.
+        **kwargs: forwarded to ``SACLoss`` (``loss_function``, ``alpha_init``, ``num_qvalue_nets``, ...).
+
+    The output holds ``loss_actor``, ``loss_qvalue``, ``loss_alpha``, ``loss_paqc`` (or ``loss_svea``), and the
+    diagnostics ``alpha``, ``entropy``, ``q_mean`` (mean clean Q), ``q_aug_mean`` and ``q_gap`` (mean
+    ``|Q(s, a) - Q(Aug(s), a*)|`` over heads and batch).
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl.data import Bounded
+        >>> from torchrl_pqda.modules.heads import make_actor, make_qvalue
+        >>> spec = Bounded(-1, 1, shape=(2,))
+        >>> loss = PAQCLoss(make_actor(spec), make_qvalue(spec), lmbda=0.5, loss_function="l2")
+        >>> nxt = TensorDict(feature=torch.randn(4, 50), reward=torch.ones(4, 1),
+        ...                  done=torch.zeros(4, 1, dtype=torch.bool),
+        ...                  terminated=torch.zeros(4, 1, dtype=torch.bool), batch_size=[4])
+        >>> td = TensorDict(feature=torch.randn(4, 50), feature_aug=torch.randn(4, 50),
+        ...                 action=spec.rand((4,)), next=nxt, batch_size=[4])
+        >>> out = loss(td)
+        >>> sorted(k for k in out.keys() if k.startswith("loss_"))
+        ['loss_actor', 'loss_alpha', 'loss_paqc', 'loss_qvalue']
+    """
+
+    @dataclass
+    class _AcceptedKeys(PixelSACLoss._AcceptedKeys):
+        """Keys of :class:`~torchrl.objectives.SACLoss` plus the two views.
+
+        Attributes:
+            observation (NestedKey): what the actor and Q networks read for the clean view. Defaults to
+                ``"feature"``.
+            observation_aug (NestedKey): the same for the augmented view. Defaults to ``"feature_aug"``.
+        """
+
+        observation: NestedKey = "feature"
+        observation_aug: NestedKey = "feature_aug"
+
+    default_keys = _AcceptedKeys
+
+    def __init__(
+        self,
+        actor_network,
+        qvalue_network,
+        *,
+        consistency: Consistency = "paqc",
+        lmbda: float = 1.0,
+        detach_clean_q: bool = True,
+        detach_policy_action: bool = True,
+        reduce_heads: Literal["mean", "min"] = "mean",
+        **kwargs,
+    ) -> None:
+        if consistency not in ("paqc", "q_orig", "svea", "none"):
+            raise ValueError(
+                f"consistency must be one of 'paqc', 'q_orig', 'svea', 'none'; got {consistency!r}."
+            )
+        if reduce_heads not in ("mean", "min"):
+            raise ValueError(f"reduce_heads must be 'mean' or 'min', got {reduce_heads!r}.")
+        if lmbda < 0:
+            raise ValueError(f"lmbda must be >= 0, got {lmbda}.")
+        if kwargs.get("reduction", "mean") != "mean":
+            raise ValueError(f"{type(self).__name__} supports reduction='mean' only, got {kwargs['reduction']!r}.")
+        # set before SACLoss.__init__, whose set_keys call reads them through _set_in_keys
+        self.consistency = consistency
+        self.lmbda = lmbda
+        self.detach_clean_q = detach_clean_q
+        self.detach_policy_action = detach_policy_action
+        self.reduce_heads = reduce_heads
+        super().__init__(actor_network, qvalue_network, **kwargs)
+
+    def _set_in_keys(self):
+        super()._set_in_keys()
+        if self.consistency != "none":
+            self._in_keys = sorted({*self._in_keys, self.tensor_keys.observation_aug}, key=str)
+
+    def _check_observation_key(self) -> None:
+        obs = self.tensor_keys.observation
+        for name, net in (("qvalue", self.qvalue_network), ("actor", self.actor_network)):
+            if obs not in net.in_keys:
+                raise KeyError(
+                    f"tensor_keys.observation={obs!r} is not read by the {name} network (in_keys "
+                    f"{net.in_keys}); set_keys(observation=...) to the key both networks read."
+                )
+
+    def policy_mean(self, tensordict: TensorDictBase, observation: NestedKey) -> torch.Tensor:
+        """``mu(obs)``: the deterministic action of the current policy on the (detached) ``observation``."""
+        td = tensordict.select(*self.actor_network.in_keys, strict=False).detach()
+        td.set(self.tensor_keys.observation, tensordict.get(observation).detach())
+        params = self.actor_network_params.detach() if self.detach_policy_action else self.actor_network_params
+        with set_exploration_type(ExplorationType.DETERMINISTIC), params.to_module(self.actor_network):
+            return self.actor_network.get_dist(td).deterministic_sample
+
+    def _q_values(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """Twin-Q values ``[num_q, B]`` of the clean rows and, unless ``"none"``, of the augmented rows."""
+        td_q = tensordict.select(*self.qvalue_network.in_keys, strict=False)
+        batch = td_q.shape[0]
+        if self.consistency != "none":
+            td_aug = td_q.clone(False)
+            td_aug.set(self.tensor_keys.observation, tensordict.get(self.tensor_keys.observation_aug))
+            if self.consistency == "paqc":
+                td_aug.set(self.tensor_keys.action, self.policy_mean(tensordict, self.tensor_keys.observation_aug))
+            td_q = torch.cat([td_q, td_aug], 0)
+        q = self._vmap_qnetworkN0(td_q, self.qvalue_network_params)
+        q = q.get(self.tensor_keys.state_action_value).squeeze(-1)
+        return (q, None) if self.consistency == "none" else (q[:, :batch], q[:, batch:])
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        self._check_observation_key()
+        target = self._compute_target_v2(tensordict)
+        q, q_aug = self._q_values(tensordict)
+        weights = self._maybe_get_priority_weight(tensordict)
+
+        # L_Q: TorchRL's SAC v2 critic loss, summed over the Q heads.
+        loss_qvalue = distance_loss(q, target.expand_as(q), loss_function=self.loss_function).sum(0)
+        loss_qvalue = self._reduce_loss(loss_qvalue, tensordict=tensordict, weights=weights)
+        tensordict.set(self.tensor_keys.priority, (q - target).abs().detach().max(0)[0])
+
+        loss_actor, metadata_actor = self.actor_loss(tensordict)
+        loss_alpha = self._reduce_loss(
+            self._alpha_loss(log_prob=metadata_actor["log_prob"]), tensordict=tensordict, weights=weights
+        )
+        out = {
+            "loss_actor": loss_actor,
+            "loss_qvalue": loss_qvalue,
+            "loss_alpha": loss_alpha,
+            "alpha": self._alpha,
+            "entropy": -metadata_actor["log_prob"].mean(),
+            "q_mean": q.detach().mean(),
+        }
+        if q_aug is not None:
+            out.update(self._consistency_terms(q, q_aug, target, tensordict, weights))
+        self._clear_weakrefs(
+            tensordict, out, "actor_network_params", "qvalue_network_params", "target_actor_network_params",
+            "target_qvalue_network_params",
+        )
+        return TensorDict(out, batch_size=[])
+
+    def _consistency_terms(self, q, q_aug, target, tensordict, weights) -> dict[str, torch.Tensor]:
+        terms = {"q_aug_mean": q_aug.detach().mean(), "q_gap": (q - q_aug).detach().abs().mean()}
+        if self.consistency == "svea":
+            # SVEA: the augmented view regresses to the same TD target as the clean one.
+            loss = distance_loss(q_aug, target.expand_as(q_aug), loss_function=self.loss_function).sum(0)
+            terms["loss_svea"] = self.lmbda * self._reduce_loss(loss, tensordict=tensordict, weights=weights)
+            return terms
+        q_ref = q.detach() if self.detach_clean_q else q
+        if self.reduce_heads == "min":
+            gap = (q_ref.min(0)[0] - q_aug.min(0)[0]).pow(2)
+        else:  # eq. 5 (and eq. 4 for q_orig): the squared gap averaged over both Q heads
+            gap = (q_ref - q_aug).pow(2).mean(0)
+        terms["loss_paqc"] = self.lmbda * self._reduce_loss(gap, tensordict=tensordict, weights=weights)
+        return terms
