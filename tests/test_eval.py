@@ -1,0 +1,75 @@
+"""Evaluation over benchmark modes: records, DMC-GB's summary (per-seed mean first), files, and the CLI."""
+
+from __future__ import annotations
+
+import csv
+
+import pytest
+import torch
+from tensordict.nn import TensorDictModule
+
+from torchrl_pqda.evaluation import (
+    RECORD_FIELDS,
+    bar_chart,
+    evaluate,
+    markdown_table,
+    mode_env_factory,
+    summarise,
+    write_csv,
+)
+
+ENV_CFG = {"task": "cartpole-swingup", "frame_stack": 2, "action_repeat": 8, "image_size": 32,
+           "render_quality": "fast"}
+
+
+def _constant_policy(value: float = 0.5) -> TensorDictModule:
+    return TensorDictModule(lambda p: torch.full((*p.shape[:-3], 1), value), ["pixels"], ["action"])
+
+
+def test_evaluate_records_per_episode_and_mode():
+    make = mode_env_factory(ENV_CFG)
+    recs = evaluate(_constant_policy(), make, ["train", "cvdmc_color_hard_video_hard"], episodes=2, seed=45,
+                    checkpoint="c", task="cartpole-swingup", max_steps=4)
+    assert [(r["mode"], r["episode"]) for r in recs] == [
+        ("train", 0), ("train", 1), ("cvdmc_color_hard_video_hard", 0), ("cvdmc_color_hard_video_hard", 1)]
+    assert all(set(RECORD_FIELDS) <= set(r) and r["length"] == 4 and r["train_seed"] == 3 for r in recs)
+    # same initial states in every mode: a constant policy gets the same return whatever the look
+    assert recs[0]["return"] == pytest.approx(recs[2]["return"])
+    with pytest.raises(ValueError, match="valid modes"):
+        evaluate(_constant_policy(), make, ["video_medium"], episodes=1, seed=0)
+
+
+def test_summarise_means_over_episodes_per_seed_first(tmp_path):
+    recs = [{"checkpoint": "", "task": "t", "env_seed": s + 42, "mode": "video_hard", "episode": e,
+             "train_seed": s, "return": r, "length": 1}
+            for s, e, r in [(0, 0, 100.0), (0, 1, 300.0), (0, 2, 200.0), (1, 0, 400.0)]]
+    (row,) = summarise(recs)
+    assert (row["mean"], row["std"], row["seeds"], row["episodes"]) == (300.0, 100.0, 2, 4)
+    path = write_csv(recs, tmp_path / "e.csv")
+    assert len(list(csv.DictReader(path.open()))) == 4
+    assert "300 ± 100" in markdown_table([row])
+    assert bar_chart([row], tmp_path / "b.png").stat().st_size > 0
+
+
+def test_cli_with_checkpoints(tmp_path):
+    agent_mod = pytest.importorskip("torchrl_pqda.modules.agent")
+    import runpy
+    from pathlib import Path
+
+    main = runpy.run_path(str(Path(__file__).parents[1] / "recipes" / "eval_cvdmc.py"))["main"]
+    config = agent_mod.SACConfig(encoder_layers=1, num_filters=4, feature_dim=8, hidden_dim=16)
+    ckpts = []
+    for seed in (0, 1):
+        torch.manual_seed(seed)
+        agent = agent_mod.PixelSAC(agent_mod.spec_from_bounds([-1.0], [1.0]), in_channels=6, image_size=32,
+                                   config=config)
+        path = tmp_path / f"seed{seed}.pt"
+        agent_mod.save_agent_checkpoint(path, agent, {"env": dict(ENV_CFG), "seed": seed})
+        ckpts.append(str(path))
+    out = tmp_path / "eval"
+    recs = main(["--ckpt", str(tmp_path / "seed*.pt"), "--modes", "train,video_hard", "--episodes", "1",
+                 "--max-steps", "3", "--out", str(out)])
+    assert {(r["train_seed"], r["env_seed"], r["mode"]) for r in recs} == {
+        (0, 42, "train"), (0, 42, "video_hard"), (1, 43, "train"), (1, 43, "video_hard")}
+    assert (out / "episodes.csv").is_file() and (out / "summary.png").is_file()
+    assert "video_hard" in (out / "summary.md").read_text()

@@ -1,0 +1,267 @@
+"""Evaluation over the benchmark modes: per-episode returns, DMC-GB's summary, and the files a table is made from.
+
+DMControl-GB's protocol (Hansen et al.): a deterministic policy (the actor's mean), test env seed = train seed +
+42, returns averaged over episodes per seed first, then mean +- std over seeds.
+
+- :func:`evaluate` runs one policy over a list of modes and returns one record (a dict) per episode.
+- :func:`summarise` turns records into one row per ``(task, mode)``: mean and std over seeds of the per-seed
+  episode means.
+- :func:`write_csv`, :func:`markdown_table` and :func:`bar_chart` write the results.
+- :func:`mode_env_factory` builds the envs of :func:`evaluate` from a training config (as stored in a checkpoint).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+
+import numpy as np
+import torch
+from torchrl.envs import EnvBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from torchrl_pqda.envs.distractions import parse_mode
+
+__all__ = [
+    "RECORD_FIELDS",
+    "TEST_SEED_OFFSET",
+    "bar_chart",
+    "evaluate",
+    "markdown_table",
+    "mode_env_factory",
+    "summarise",
+    "write_csv",
+]
+
+#: DMC-GB: the test env's seed is the train seed + 42.
+TEST_SEED_OFFSET = 42
+RECORD_FIELDS = ("checkpoint", "task", "train_seed", "env_seed", "mode", "episode", "return", "length")
+
+EnvFactory = Callable[[str, int], EnvBase]
+
+
+def mode_env_factory(
+    env_cfg: dict,
+    *,
+    video_dir: str | os.PathLike | None = None,
+    color_dir: str | os.PathLike | None = None,
+    num_envs: int = 1,
+    render_quality: str | None = None,
+) -> EnvFactory:
+    """``(mode, seed) -> env`` for :func:`evaluate`, with the training env's settings (task, stack, repeat, size).
+
+    Args:
+        env_cfg: the ``"env"`` section of a training config: ``task``, ``frame_stack``, ``action_repeat``,
+            ``image_size`` and optionally ``render_quality`` / ``camera_id``.
+        video_dir: video folder of the video and CVDMC modes (``None``: the embedded default).
+        color_dir: a folder holding DMC-GB's ``color_easy.pt`` and ``color_hard.pt`` (``None``: the seeded noise
+            model); the file of the mode's colour level is used.
+        num_envs: parallel envs per mode (one episode each per rollout).
+        render_quality: overrides the config's render quality (``"fast"`` for smoke runs only: not comparable).
+
+    Examples:
+        >>> make = mode_env_factory({"task": "cartpole-swingup", "frame_stack": 3, "action_repeat": 8,
+        ...                          "image_size": 84, "render_quality": "fast"})
+        >>> make("video_hard", 42).rollout(2)["pixels"].shape
+        torch.Size([2, 9, 84, 84])
+    """
+    from torchrl_pqda.envs import make_env
+
+    missing = {"task", "frame_stack", "image_size"} - set(env_cfg)
+    if missing:
+        raise KeyError(f"env config lacks {sorted(missing)} (got keys {sorted(env_cfg)})")
+    if color_dir is not None:
+        for level in ("color_easy", "color_hard"):
+            if not (Path(color_dir) / f"{level}.pt").is_file():
+                raise FileNotFoundError(f"colour folder {str(color_dir)!r} has no {level}.pt (DMC-GB's file name)")
+
+    def make(mode: str, seed: int) -> EnvBase:
+        color, _, _ = parse_mode(mode)
+        return make_env(
+            env_cfg["task"],
+            seed=seed,
+            frame_stack=env_cfg["frame_stack"],
+            action_repeat=env_cfg.get("action_repeat"),
+            image_size=env_cfg["image_size"],
+            camera_id=env_cfg.get("camera_id"),
+            render_quality=render_quality or env_cfg.get("render_quality", "standard"),
+            num_envs=num_envs,
+            mode=mode,
+            video_dir=None if video_dir is None else str(video_dir),
+            color_file=None if (color is None or color_dir is None) else str(Path(color_dir) / f"{color}.pt"),
+        )
+
+    return make
+
+
+@torch.no_grad()
+def evaluate(
+    policy: Callable,
+    env_factory: EnvFactory,
+    modes: Sequence[str],
+    episodes: int,
+    seed: int,
+    *,
+    checkpoint: str = "",
+    task: str = "",
+    train_seed: int | None = None,
+    max_steps: int = 100_000,
+    progress: Callable[[int], None] | None = None,
+) -> list[dict]:
+    """Runs ``policy`` deterministically for ``episodes`` episodes in each mode; one record per episode.
+
+    Each mode gets its own env from ``env_factory(mode, seed)``, so every mode starts from the same initial
+    states (the task's random state has the same seed) and only the look differs. A batched env (e.g.
+    ``num_envs > 1``) runs one episode per worker at a time; dm_control episodes have a fixed length, so the
+    workers finish together.
+
+    Args:
+        policy: a module reading ``"pixels"`` and writing ``"action"`` (run under
+            ``ExplorationType.DETERMINISTIC``).
+        env_factory: ``(mode, seed) -> env``, e.g. :func:`mode_env_factory`.
+        modes: the modes to evaluate (see :data:`~torchrl_pqda.envs.distractions.MODES`).
+        episodes: episodes per mode (DMC-GB's final evaluation: 100).
+        seed: test env seed (DMC-GB: train seed + :data:`TEST_SEED_OFFSET`).
+        checkpoint: a name stored in the records.
+        task: the task name stored in the records.
+        train_seed: the training seed stored in the records (default ``seed - 42``).
+        max_steps: truncate episodes after this many agent steps (smoke runs only).
+        progress: called with the number of episodes finished after each rollout (e.g. ``tqdm.update``).
+
+    Returns:
+        A list of dicts with :data:`RECORD_FIELDS` (``return`` is the undiscounted episode return).
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_pqda.evaluation import evaluate, mode_env_factory
+        >>> make = mode_env_factory({"task": "cartpole-swingup", "frame_stack": 3, "image_size": 84,
+        ...                          "render_quality": "fast"})
+        >>> policy = TensorDictModule(lambda p: torch.zeros(*p.shape[:-3], 1), ["pixels"], ["action"])
+        >>> recs = evaluate(policy, make, ["train", "color_hard"], episodes=1, seed=42, max_steps=5)
+        >>> [(r["mode"], r["length"]) for r in recs]
+        [('train', 5), ('color_hard', 5)]
+    """
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    for mode in modes:
+        parse_mode(mode)
+    train_seed = seed - TEST_SEED_OFFSET if train_seed is None else train_seed
+    records: list[dict] = []
+    for mode in modes:
+        env = env_factory(mode, seed)
+        try:
+            done_eps = 0
+            while done_eps < episodes:
+                with set_exploration_type(ExplorationType.DETERMINISTIC):
+                    td = env.rollout(max_steps, policy, break_when_any_done=True)
+                rewards = td["next", "reward"].squeeze(-1)  # [*batch, T]
+                returns = rewards.sum(-1).reshape(-1).tolist()
+                length = rewards.shape[-1]
+                take = min(len(returns), episodes - done_eps)
+                for r in returns[:take]:
+                    records.append({
+                        "checkpoint": checkpoint, "task": task, "train_seed": train_seed, "env_seed": seed,
+                        "mode": mode, "episode": done_eps, "return": float(r), "length": int(length),
+                    })
+                    done_eps += 1
+                if progress is not None:
+                    progress(take)
+        finally:
+            env.close()
+    return records
+
+
+def summarise(records: Iterable[dict]) -> list[dict]:
+    """One row per ``(task, mode)``: DMC-GB's mean +- std over seeds of the per-seed mean over episodes.
+
+    ``std`` is the population standard deviation over seeds (0 with one seed).
+
+    Examples:
+        >>> recs = [{"task": "t", "mode": "m", "train_seed": s, "return": r}
+        ...         for s, r in [(0, 100.0), (0, 200.0), (1, 300.0)]]
+        >>> row = summarise(recs)[0]
+        >>> row["mean"], row["std"], row["seeds"], row["episodes"]
+        (225.0, 75.0, 2, 3)
+    """
+    groups: dict[tuple, dict[int, list[float]]] = {}
+    for r in records:
+        groups.setdefault((r["task"], r["mode"]), {}).setdefault(r["train_seed"], []).append(float(r["return"]))
+    rows = []
+    for (task, mode), per_seed in groups.items():
+        means = np.array([np.mean(v) for v in per_seed.values()])
+        rows.append({
+            "task": task, "mode": mode, "mean": float(means.mean()), "std": float(means.std()),
+            "seeds": len(means), "episodes": sum(len(v) for v in per_seed.values()),
+        })
+    return rows
+
+
+def write_csv(records: Sequence[dict], path: str | os.PathLike) -> Path:
+    """Per-episode records as CSV (columns :data:`RECORD_FIELDS`)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(RECORD_FIELDS), extrasaction="ignore")
+        w.writeheader()
+        w.writerows(records)
+    return path
+
+
+def markdown_table(rows: Sequence[dict]) -> str:
+    """A markdown table: one line per task, one column per mode, ``mean +- std`` (seeds x episodes noted).
+
+    Examples:
+        >>> print(markdown_table([{"task": "t", "mode": "train", "mean": 800.0, "std": 12.0, "seeds": 2, "episodes": 4}]))
+        | task | train |
+        |---|---|
+        | t | 800 ± 12 |
+        <BLANKLINE>
+        2 seed(s) x 2 episode(s) per mode; mean over episodes per seed, then mean ± std over seeds.
+    """
+    modes = list(dict.fromkeys(r["mode"] for r in rows))
+    tasks = list(dict.fromkeys(r["task"] for r in rows))
+    cell = {(r["task"], r["mode"]): r for r in rows}
+    lines = ["| task | " + " | ".join(modes) + " |", "|---|" + "---|" * len(modes)]
+    for t in tasks:
+        vals = [cell.get((t, m)) for m in modes]
+        lines.append(f"| {t} | " + " | ".join(
+            "-" if v is None else f"{v['mean']:.0f} ± {v['std']:.0f}" for v in vals) + " |")
+    seeds = sorted({r["seeds"] for r in rows})
+    eps = sorted({r["episodes"] // max(r["seeds"], 1) for r in rows})
+    lines += ["", (f"{'/'.join(map(str, seeds))} seed(s) x {'/'.join(map(str, eps))} episode(s) per mode; "
+              "mean over episodes per seed, then mean ± std over seeds.")]
+    return "\n".join(lines)
+
+
+def bar_chart(rows: Sequence[dict], path: str | os.PathLike, title: str = "") -> Path:
+    """A grouped bar chart (one group per mode, one bar per task, error bars = std over seeds) as PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    modes = list(dict.fromkeys(r["mode"] for r in rows))
+    tasks = list(dict.fromkeys(r["task"] for r in rows))
+    cell = {(r["task"], r["mode"]): r for r in rows}
+    width = 0.8 / max(len(tasks), 1)
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.9 * len(modes) * math.sqrt(len(tasks))), 3.6))
+    x = np.arange(len(modes))
+    for i, t in enumerate(tasks):
+        means = [cell[(t, m)]["mean"] if (t, m) in cell else np.nan for m in modes]
+        stds = [cell[(t, m)]["std"] if (t, m) in cell else 0.0 for m in modes]
+        ax.bar(x + (i - (len(tasks) - 1) / 2) * width, means, width, yerr=stds, capsize=2, label=t)
+    ax.set_xticks(x, [m.replace("cvdmc_", "cvdmc\n").replace("_video", "\nvideo") for m in modes], fontsize=7)
+    ax.set_ylabel("episode return")
+    if title:
+        ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
