@@ -1,0 +1,169 @@
+"""PAQCLoss (eq. 4-5): values against an independent computation, gradient routes, options, keys, state."""
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.data import Bounded
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from torchrl_pqda.modules.heads import make_actor, make_qvalue
+from torchrl_pqda.objectives import PAQCLoss
+
+SPEC = Bounded(-1, 1, shape=(2,))
+N = 6
+
+
+def batch(seed=0, obs="feature", obs_aug="feature_aug"):
+    g = torch.Generator().manual_seed(seed)
+    nxt = TensorDict({obs: torch.randn(N, 8, generator=g), "reward": torch.randn(N, 1, generator=g),
+                      "done": torch.zeros(N, 1, dtype=torch.bool),
+                      "terminated": torch.zeros(N, 1, dtype=torch.bool)}, batch_size=[N])
+    return TensorDict({obs: torch.randn(N, 8, generator=g), obs_aug: torch.randn(N, 8, generator=g),
+                       "action": torch.rand(N, 2, generator=g) * 2 - 1, "next": nxt}, batch_size=[N])
+
+
+def make_loss(key="feature", **kw):
+    torch.manual_seed(0)
+    loss = PAQCLoss(make_actor(SPEC, 8, 16, key), make_qvalue(SPEC, 8, 16, key), loss_function="l2", **kw)
+    loss.make_value_estimator(gamma=0.99)
+    return loss
+
+
+def q_heads(loss, feature, action):
+    """Q_i(feature, action) for each head, by loading head i's parameters into the module: no vmap."""
+    out = []
+    for i in range(loss.num_qvalue_nets):
+        with loss.qvalue_network_params[i].to_module(loss.qvalue_network):
+            out.append(loss.qvalue_network.module(feature, action).squeeze(-1))
+    return torch.stack(out)
+
+
+def mu(loss, feature):
+    td = TensorDict(feature=feature, batch_size=feature.shape[:1])
+    with set_exploration_type(ExplorationType.DETERMINISTIC), loss.actor_network_params.to_module(loss.actor_network):
+        return loss.actor_network(td)["action"]
+
+
+@torch.no_grad()
+def test_loss_paqc_matches_eq5_computed_independently():
+    loss = make_loss(lmbda=0.7)
+    td = batch()
+    out = loss(td.clone())
+    a_prime = mu(loss, td["feature_aug"])
+    expected = (q_heads(loss, td["feature"], td["action"]) - q_heads(loss, td["feature_aug"], a_prime)).pow(2)
+    torch.testing.assert_close(out["loss_paqc"], 0.7 * expected.mean(0).mean())
+    gap = (q_heads(loss, td["feature"], td["action"]) - q_heads(loss, td["feature_aug"], a_prime)).abs().mean()
+    torch.testing.assert_close(out["q_gap"], gap)
+
+
+@torch.no_grad()
+def test_q_orig_differs_from_paqc_exactly_by_the_action():
+    td = batch()
+    q_orig = make_loss(consistency="q_orig")
+    out = q_orig(td.clone())
+    expected = (q_heads(q_orig, td["feature"], td["action"]) - q_heads(q_orig, td["feature_aug"], td["action"]))
+    torch.testing.assert_close(out["loss_paqc"], expected.pow(2).mean())
+    paqc = make_loss(consistency="paqc")  # same seed, same weights
+    assert not torch.allclose(paqc(td.clone())["loss_paqc"], out["loss_paqc"])
+    # with a policy whose mean is the buffer action, the two coincide
+    td2 = td.clone()
+    td2["action"] = mu(paqc, td["feature_aug"])
+    torch.testing.assert_close(paqc(td2.clone())["loss_paqc"], q_orig(td2.clone())["loss_paqc"])
+
+
+@torch.no_grad()
+def test_reduce_heads_min_and_sac_terms_unchanged():
+    td = batch()
+    plain = make_loss(consistency="none")(td.clone())
+    paqc = make_loss(consistency="paqc", reduce_heads="min")
+    out = paqc(td.clone())
+    a_prime = mu(paqc, td["feature_aug"])
+    q, q_aug = q_heads(paqc, td["feature"], td["action"]), q_heads(paqc, td["feature_aug"], a_prime)
+    torch.testing.assert_close(out["loss_paqc"], (q.min(0)[0] - q_aug.min(0)[0]).pow(2).mean())
+    # the SAC critic loss is the same with or without the consistency term
+    torch.testing.assert_close(out["loss_qvalue"], plain["loss_qvalue"])
+    assert "loss_paqc" not in plain.keys()
+
+
+def _grads(loss, key, td):
+    for p in loss.parameters():
+        p.grad = None
+    td = td.clone()
+    for k in ("feature", "feature_aug"):
+        td[k] = td[k].requires_grad_(True)
+    loss(td)[key].backward()
+    nonzero = lambda ps: any(p.grad is not None and p.grad.abs().sum() > 0 for p in ps)  # noqa: E731
+    return {
+        "actor": nonzero(loss.actor_network_params.values(True, True)),
+        "critic": nonzero(loss.qvalue_network_params.values(True, True)),
+        "target": any(p.grad is not None for p in loss.target_qvalue_network_params.values(True, True)),
+        "clean_feature": td["feature"].grad is not None and td["feature"].grad.abs().sum() > 0,
+        "aug_feature": td["feature_aug"].grad is not None and td["feature_aug"].grad.abs().sum() > 0,
+    }
+
+
+def test_loss_paqc_reaches_critic_and_augmented_encoder_only():
+    g = _grads(make_loss(), "loss_paqc", batch())
+    assert g == {"actor": False, "critic": True, "target": False, "clean_feature": False, "aug_feature": True}
+
+
+def test_detach_options_open_the_documented_routes():
+    g = _grads(make_loss(detach_clean_q=False), "loss_paqc", batch())
+    assert g["clean_feature"] and g["aug_feature"] and not g["actor"]
+    g = _grads(make_loss(detach_policy_action=False), "loss_paqc", batch())
+    assert g["actor"] and not g["clean_feature"]
+
+
+def test_other_terms_route_like_sac():
+    loss = make_loss()
+    g = _grads(loss, "loss_actor", batch())
+    assert g["actor"] and not g["critic"] and not g["clean_feature"] and not g["aug_feature"]
+    g = _grads(loss, "loss_qvalue", batch())
+    assert g["critic"] and g["clean_feature"] and not g["actor"] and not g["aug_feature"] and not g["target"]
+
+
+@torch.no_grad()
+def test_svea_regresses_the_augmented_view_to_the_td_target():
+    td = batch()
+    svea = make_loss(consistency="svea", lmbda=0.5)
+    out = svea(td.clone())
+    swapped = td.clone()
+    swapped["feature"] = td["feature_aug"]
+    aug_as_clean = make_loss(consistency="none")(swapped)
+    torch.testing.assert_close(out["loss_svea"], 0.5 * aug_as_clean["loss_qvalue"])
+
+
+def test_set_keys_round_trip_with_nested_keys():
+    key, aug = ("obs", "feat"), ("obs", "feat_aug")
+    loss = make_loss(key=key)
+    loss.set_keys(observation=key, observation_aug=aug)
+    assert loss.tensor_keys.observation == key and loss.tensor_keys.observation_aug == aug
+    assert aug in loss.in_keys
+    out = loss(batch(obs=key, obs_aug=aug))
+    assert torch.isfinite(out["loss_paqc"])
+    loss.set_keys(observation_aug=None)  # back to the default
+    assert loss.tensor_keys.observation_aug == "feature_aug"
+
+
+def test_observation_key_must_be_read_by_the_networks():
+    loss = make_loss()
+    loss.set_keys(observation="pixels")
+    with pytest.raises(KeyError, match="pixels"):
+        loss(batch())
+
+
+def test_bad_options_raise_with_the_value():
+    for kw, match in [({"consistency": "qq"}, "qq"), ({"reduce_heads": "max"}, "max"), ({"lmbda": -1}, "-1"),
+                      ({"reduction": "none"}, "none")]:
+        with pytest.raises(ValueError, match=match):
+            make_loss(**kw)
+
+
+def test_state_dict_round_trip():
+    a, b = make_loss(), make_loss()
+    with torch.no_grad():
+        for p in a.parameters():
+            p.add_(torch.randn_like(p))
+    b.load_state_dict(a.state_dict())
+    td = batch()
+    torch.testing.assert_close(a(td.clone())["loss_paqc"], b(td.clone())["loss_paqc"])
