@@ -31,6 +31,7 @@ import torchrl_pqda  # noqa: F401, I001  (sets MUJOCO_GL before dm_control is im
 from dm_control import suite
 from dm_control.suite.wrappers import pixels
 
+from torchrl_pqda.envs import robot
 from torchrl_pqda.envs.distractions import DistractionFactory, parse_mode
 
 # DMControl-GB action repeats (Hansen et al.): cartpole 8, finger 2, everything else 4.
@@ -47,6 +48,7 @@ TASKS: dict[str, dict] = {
     "ball_in_cup-catch": {"action_repeat": 4},
     "hopper-stand": {"action_repeat": 4},
     "quadruped-walk": {"action_repeat": 4, "camera_id": 2},
+    **robot.ROBOT_TASKS,  # our table-top arm (torchrl_pqda.envs.robot): 20 substeps inside each agent step
 }
 
 RenderQuality = Literal["standard", "fast"]
@@ -143,7 +145,10 @@ def make_dmc_base_env(
         raise ValueError(f"render_quality must be 'standard' or 'fast', got {render_quality!r}.")
     camera_id = spec.get("camera_id", 0) if camera_id is None else camera_id
     # dm_control's time limit counts physics steps: 1000 physics steps per episode whatever the repeat.
-    dm_env = suite.load(domain, name, task_kwargs={"random": seed})
+    if robot.is_robot_task(task):
+        dm_env = robot.load(name, seed, episode_length=spec.get("episode_length", robot.EPISODE_LENGTH))
+    else:
+        dm_env = suite.load(domain, name, task_kwargs={"random": seed})
     if render_quality == "fast":
         set_fast_rendering(dm_env.physics)
     render_kwargs = {"height": image_size, "width": image_size, "camera_id": camera_id}
@@ -213,8 +218,11 @@ def make_env(
     if frame_stack < 1:
         raise ValueError(f"frame_stack must be >= 1, got {frame_stack}.")
     parse_task(task)
-    parse_mode(mode)
-    if mode != "train":
+    if robot.is_robot_task(task):  # the robot tasks' own looks (train, test1..test5): see envs/robot.py
+        distraction = robot.look_distraction(mode, distraction)
+    else:
+        parse_mode(mode)
+    if mode != "train" and not robot.is_robot_task(task):
         if distraction is not None:
             raise ValueError(f"Pass either mode={mode!r} or a distraction, not both (got {distraction!r}).")
         distraction = DistractionFactory(mode, video_dir=video_dir, color_file=color_file)  # validates inputs
