@@ -123,14 +123,14 @@ class ColourMotionModel:
         moving = self._mog2.apply(frame).astype(bool)  # eq. 1-2, per pixel
         bins = self._chroma_bins(frame)
         n = self._seen.size
-        self._seen += np.bincount(bins.ravel(), minlength=n)
+        here = np.bincount(bins.ravel(), minlength=n).astype(np.float32)  # this frame's colour histogram
+        self._seen += here
         self._moving += np.bincount(bins[moving], minlength=n)
         side = (self._BINS, self._BINS)
         # Neighbouring bins pool their counts (3x3 box), so rare in-between colours inherit their neighbours' rate.
         seen = cv2.blur(self._seen.reshape(side), (3, 3)).ravel()
         rate = cv2.blur(self._moving.reshape(side), (3, 3)).ravel() / np.maximum(seen, 1e-6)
         # The background's motion rate: mean over the frame's least-moving bg_share of pixels.
-        here = np.bincount(bins.ravel(), minlength=n).astype(np.float32)
         order = np.argsort(rate)
         cum = np.cumsum(here[order])
         low = order[: int(np.searchsorted(cum, self.bg_share * cum[-1])) + 1]

@@ -48,7 +48,7 @@ class GMMMaskTransform(Transform):
         out_keys: the mask key, one key. Defaults to ``["mask"]``.
         method: the background model. ``"colour"`` (default): MOG2's per-pixel motion cue pooled over a
             global chromaticity histogram learnt online (see
-            :class:`~torchrl_pqda.transforms._background_model.ColourMotionModel`); mean IoU 0.77-0.83 against
+            :class:`~torchrl_pqda.transforms._background_model.ColourMotionModel`); mean IoU 0.76-0.83 against
             the ground truth on five DMC tasks at under 1 ms per 84x84 frame (``bench/mask_quality.py``,
             ``results/masks/quality.md``). ``"mog2"``: OpenCV's MOG2 alone, the paper's mask (eq. 1-2; IoU
             0.2-0.5 on the same frames, because tracking cameras slide the floor). ``"colour"`` needs RGB.
