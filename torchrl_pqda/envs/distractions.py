@@ -189,11 +189,23 @@ def _mjmodel(model):
 
 
 @functools.lru_cache(maxsize=1)
-def _basis_textures() -> dict[str, np.ndarray]:
+def _basis_textures() -> dict[str, tuple[np.ndarray, np.ndarray, tuple[int, int]]]:
+    """Per texture: the distinct basis weights ``[K, 3]`` (float, 0..1), each texel's index into them, its shape.
+
+    A texture has few distinct weight triples (K is a few hundred for 3.84 M skybox texels), so a recolour is a
+    ``[K, 3] @ [3, 3]`` product and one gather, not a product over every texel.
+    """
     import mujoco
 
     m = mujoco.MjModel.from_xml_string(_BASIS_XML)
-    return {name: _texture_view(m, name).copy() for name in ("skybox", "grid")}
+    out = {}
+    for name in ("skybox", "grid"):
+        w = _texture_view(m, name)
+        key = (w[:, 0].astype(np.int32) << 16) | (w[:, 1].astype(np.int32) << 8) | w[:, 2].astype(np.int32)
+        uniq, inverse = np.unique(key, return_inverse=True)
+        weights = np.stack([(uniq >> 16) & 255, (uniq >> 8) & 255, uniq & 255], -1).astype(np.float32) / 255.0
+        out[name] = (weights, inverse.astype(np.int32 if len(uniq) > 255 else np.uint8), w.shape)
+    return out
 
 
 def _texture_id(model, name: str) -> int:
@@ -247,12 +259,12 @@ class ModelColors:
         self._views, self._weights, self._tex_ids = {}, {}, {}
         for name in ("skybox", "grid"):
             view = _texture_view(m, name)
-            if view.shape != basis[name].shape:
+            if view.shape != basis[name][2]:
                 raise ValueError(
-                    f"texture {name!r} has shape {view.shape}, expected dm_control's common {basis[name].shape}"
+                    f"texture {name!r} has shape {view.shape}, expected dm_control's common {basis[name][2]}"
                 )
             self._views[name] = view
-            self._weights[name] = basis[name].astype(np.float32) / 255.0
+            self._weights[name] = basis[name][:2]
             self._tex_ids[name] = _texture_id(m, name)
         self.current = {k: np.asarray(v, np.float64) for k, v in DEFAULT_COLORS.items()}
 
@@ -273,8 +285,9 @@ class ModelColors:
             if not any(k in changed for k in keys):
                 continue
             palette = np.stack([new[k] for k in keys]).astype(np.float32) * 255.0  # [3 basis, 3 rgb]
-            texels = self._weights[name] @ palette
-            self._views[name][:] = np.clip(texels + 0.5, 0, 255).astype(np.uint8)
+            weights, inverse = self._weights[name]
+            colours = np.clip(weights @ palette + 0.5, 0, 255).astype(np.uint8)  # [K, 3]
+            np.take(colours, inverse, axis=0, out=self._views[name])
             self._upload(self._tex_ids[name])
 
     def _upload(self, tex_id: int) -> None:
