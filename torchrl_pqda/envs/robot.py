@@ -101,8 +101,8 @@ _MJCF = """
 <mujoco model="pqda_robot_{task}">
   <option timestep="{timestep}" integrator="implicitfast"/>
   <visual>
-    <headlight ambient=".4 .4 .4" diffuse=".6 .6 .6" specular=".1 .1 .1"/>
-    <quality shadowsize="2048"/>
+    <headlight ambient=".3 .3 .3" diffuse=".45 .45 .45" specular=".1 .1 .1"/>
+    <quality shadowsize="1024"/>
   </visual>
   <asset>
     <texture name="skybox" type="skybox" builtin="flat" rgb1="1 1 1" rgb2="1 1 1" width="32" height="32"/>
@@ -124,7 +124,7 @@ _MJCF = """
   </default>
   <worldbody>
     <camera name="front" pos="0 -0.8 0.8" xyaxes="1 0 0 0 0.632 0.775" fovy="55"/>
-    <light name="top" pos="0 0 2" dir="0 0.2 -1" directional="true" diffuse=".5 .5 .5" castshadow="true"/>
+    <light name="top" pos="0 0 2" dir="0 0.2 -1" directional="true" diffuse=".4 .4 .4" castshadow="true"/>
     <geom name="floor" type="plane" pos="0 0 -0.75" size="3 3 0.1" material="floor" class="static"/>
     <geom name="table" type="box" pos="0 0.05 -0.025" size="0.38 0.42 0.025" material="table" class="static"/>
     <body name="robot_base" pos="0 {rail_y} 0">
