@@ -52,7 +52,7 @@ collect:
 
 mask:
   kind: ${algo.mask}        # none | gmm | gt: foreground mask computed at collection, stored in the buffer
-  method: mog2              # GMM mask method (see GMMMaskTransform: mog2 is the paper's MOG2)
+  method: colour            # GMMMaskTransform method: colour (default, IoU >= 0.76 on 5 tasks) or mog2 (the paper's MOG2)
 
 augment:
   shift: ${algo.shift}      # DrQ random shift (pad 4) of pixels (+mask) and next pixels at sampling

@@ -9,3 +9,28 @@ if os.environ["MUJOCO_GL"] == "egl":
     os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
 __version__ = "0.1.0"
+
+from torchrl_pqda.objectives import PAQCLoss, PixelSACLoss  # noqa: E402
+from torchrl_pqda.transforms import (  # noqa: E402
+    BackgroundReplace,
+    FBDATransform,
+    ForegroundJitter,
+    GMMMaskTransform,
+    GTMaskTransform,
+    RandomConv,
+    RandomOverlay,
+    RandomShift,
+)
+
+__all__ = [
+    "BackgroundReplace",
+    "FBDATransform",
+    "ForegroundJitter",
+    "GMMMaskTransform",
+    "GTMaskTransform",
+    "PAQCLoss",
+    "PixelSACLoss",
+    "RandomConv",
+    "RandomOverlay",
+    "RandomShift",
+]

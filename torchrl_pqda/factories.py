@@ -49,7 +49,7 @@ def make_mask_factory(cfg: Any) -> Callable[[], Transform] | None:
         return GTMaskTransform
     from torchrl_pqda.transforms.gmm_mask import GMMMaskTransform
 
-    return functools.partial(GMMMaskTransform, method=_get(cfg, "mask.method", "mog2"))
+    return functools.partial(GMMMaskTransform, method=_get(cfg, "mask.method", "colour"))
 
 
 def make_train_env(cfg: Any, *, seed: int | None = None, mode: str = "train", mask: bool = True) -> EnvBase:

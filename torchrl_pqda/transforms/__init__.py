@@ -1,0 +1,20 @@
+"""Transforms: collection-time masks (env side) and sampling-time augmentations (replay-buffer side)."""
+
+from torchrl_pqda.transforms._sampling import SamplingTransform
+from torchrl_pqda.transforms.baselines import BackgroundReplace, ForegroundJitter, RandomConv, RandomOverlay
+from torchrl_pqda.transforms.fbda import FBDATransform
+from torchrl_pqda.transforms.gmm_mask import GMMMaskTransform
+from torchrl_pqda.transforms.gt_mask import GTMaskTransform
+from torchrl_pqda.transforms.random_shift import RandomShift
+
+__all__ = [
+    "BackgroundReplace",
+    "FBDATransform",
+    "ForegroundJitter",
+    "GMMMaskTransform",
+    "GTMaskTransform",
+    "RandomConv",
+    "RandomOverlay",
+    "RandomShift",
+    "SamplingTransform",
+]

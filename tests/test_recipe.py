@@ -1,0 +1,85 @@
+"""The recipe: every preset builds and updates; a tiny run writes logs and a checkpoint; resume continues."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from torchrl.collectors import Collector
+
+from torchrl_pqda.data.replay import select_stored
+from torchrl_pqda.factories import make_agent, make_buffer, make_train_env
+
+ROOT = Path(__file__).resolve().parents[1]
+PRESETS = sorted(p.stem for p in (ROOT / "configs" / "algo").glob("*.yaml"))
+
+
+def config(*overrides):
+    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+        return compose("config", overrides=["budget=smoke", *overrides])
+
+
+def test_all_paper_presets_exist():
+    expected = {"pqda", "sac", "drq", "svea", "sac_paqc", "pqda_q_orig", "pqda_gt_mask", "pqda_bg_only",
+                "pqda_overlay"}
+    assert expected <= set(PRESETS)
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_preset_collects_stores_and_updates(preset, tmp_path):
+    cfg = config(f"algo={preset}", "buffer.prefetch=0", "augment.pool_size=8")
+    env = make_train_env(cfg)
+    agent = make_agent(cfg, env)
+    buffer = make_buffer(cfg, scratch_dir=str(tmp_path))
+    collector = Collector(env, agent.policy, frames_per_batch=6, total_frames=6, init_random_frames=6,
+                          auto_register_policy_transforms=False)
+    for data in collector:
+        buffer.extend(select_stored(data))
+    collector.shutdown()
+    sample = buffer.sample()
+    assert sample["pixels"].dtype == torch.uint8
+    assert ("mask" in sample.keys()) == (cfg.mask.kind != "none")
+    assert ("pixels_aug" in sample.keys()) == (cfg.augment.kind != "none")
+    metrics = agent.update(sample)
+    expected = {"none": set(), "paqc": {"loss_paqc"}, "q_orig": {"loss_paqc"}, "svea": {"loss_svea"}}
+    assert expected[cfg.agent.consistency] <= set(metrics)
+    assert all(torch.isfinite(torch.tensor(v)) for v in metrics.values())
+
+
+def test_inconsistent_configs_raise():
+    with pytest.raises(ValueError, match="mask"):
+        make_buffer(config("algo=sac", "augment.kind=fbda"))
+    with pytest.raises(ValueError, match="augment.kind"):
+        cfg = config("algo=sac", "agent.consistency=paqc")
+        make_agent(cfg, make_train_env(cfg))
+
+
+def run_recipe(run_dir, *overrides):
+    env = {**os.environ, "MUJOCO_GL": "egl", "RL_WARNINGS": "False"}
+    cmd = [sys.executable, str(ROOT / "recipes" / "pqda_sac.py"), "budget=smoke", f"run_dir={run_dir}",
+           "logger.log_every=2", "augment.pool_size=16", *overrides]
+    proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc.stdout
+
+
+def test_smoke_run_writes_logs_and_checkpoint_then_resumes(tmp_path):
+    run_dir = tmp_path / "run"
+    out = run_recipe(run_dir)
+    assert "done: 96 frames" in out
+    ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=False)
+    # updates start once the 48 seed frames are in: agent steps 6..12 each update once
+    assert ckpt["counters"]["frames"] == 96 and ckpt["counters"]["updates"] == 7
+    assert (run_dir / "scalars" / "eval" / "return_train.csv").is_file()
+    assert (run_dir / "scalars" / "train" / "loss_paqc.csv").is_file()
+    assert (run_dir / "buffer").is_dir()
+
+    out = run_recipe(run_dir, "resume=true", "budget.frames=160")
+    assert "done: 160 frames, 15 updates" in out  # 8 more agent steps, one update each
+    ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=False)
+    assert ckpt["counters"]["frames"] == 160
+    evals = (run_dir / "scalars" / "eval" / "return_train.csv").read_text().split()
+    assert [line.split(",")[0] for line in evals] == ["96", "160"]
