@@ -8,6 +8,13 @@ TORCH_SPEC ?= torch==2.13.0
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 ARGS ?=
+# make eval-cvdmc: checkpoints (a glob; several seeds), DMC-GB video folder, episodes per mode, modes, output
+CKPT ?= runs/*/checkpoint.pt
+VIDEO_DIR ?=
+COLOR_DIR ?=
+EPISODES ?= 10
+MODES ?= train,dmcgb,cvdmc
+EVAL_OUT ?= results/eval
 
 .PHONY: setup train test bench lint clean eval-cvdmc
 
@@ -37,6 +44,10 @@ bench: $(STAMP)
 	$(PY) bench/update_speed.py
 	$(PY) bench/augment_speed.py
 	$(PY) bench/mask_quality.py
+
+eval-cvdmc: $(STAMP)
+	$(PY) recipes/eval_cvdmc.py --ckpt $(CKPT) --modes $(MODES) --episodes $(EPISODES) \
+	  $(if $(VIDEO_DIR),--video-dir $(VIDEO_DIR)) $(if $(COLOR_DIR),--color-dir $(COLOR_DIR)) --out $(EVAL_OUT) $(ARGS)
 
 lint: $(STAMP)
 	$(PY) -m ruff check torchrl_pqda recipes bench tests

@@ -17,21 +17,23 @@ from torchrl.collectors import Collector
 from tqdm import tqdm
 
 from torchrl_pqda.data.replay import select_stored
+from torchrl_pqda.evaluation import evaluate, mode_env_factory, summarise
 from torchrl_pqda.factories import make_agent, make_buffer, make_train_env, resolve_device
-from torchrl_pqda.training import load_run, make_logger, metrics_mean, run_episodes, save_run, write_video
+from torchrl_pqda.training import load_run, make_logger, metrics_mean, record_video, save_run
 
 
-def evaluate(cfg, agent, eval_envs: dict, logger, frames: int, run_dir: Path) -> float:
+def evaluate_agent(cfg, agent, make_eval_env, logger, frames: int, run_dir: Path) -> float:
+    """Deterministic returns on the train look and the configured test modes, logged per mode."""
     agent.policy.eval()
-    results = {}
-    for mode, env in eval_envs.items():
-        returns, videos = run_episodes(env, agent.policy, cfg.eval.episodes, record=cfg.eval.save_video)
-        results[mode] = sum(returns) / len(returns)
-        logger.log_scalar(f"eval/return_{mode}", results[mode], step=frames)
-        if videos:
-            write_video(videos[0], run_dir / f"eval_{mode}_{frames}.mp4")
+    seed = cfg.seed + cfg.eval.seed_offset
+    records = evaluate(agent.policy, make_eval_env, ["train", *cfg.eval.modes], cfg.eval.episodes, seed)
+    if cfg.eval.save_video:
+        record_video(make_eval_env("train", seed), agent.policy, run_dir / f"eval_train_{frames}.mp4")
     agent.policy.train()
-    return results["train"]
+    means = {row["mode"]: row["mean"] for row in summarise(records)}
+    for mode, value in means.items():
+        logger.log_scalar(f"eval/return_{mode}", value, step=frames)
+    return means["train"]
 
 
 @hydra.main(config_path="../configs", config_name="config", version_base="1.3")
@@ -43,9 +45,7 @@ def main(cfg: DictConfig) -> None:
     run_dir = Path(cfg.run_dir)
     plain_cfg = OmegaConf.to_container(cfg, resolve=True)
     env = make_train_env(cfg)
-    eval_seed = cfg.seed + cfg.eval.seed_offset
-    eval_envs = {mode: make_train_env(cfg, seed=eval_seed, mode=mode, mask=False)
-                 for mode in ["train", *cfg.eval.modes]}
+    make_eval_env = mode_env_factory(plain_cfg["env"], video_dir=cfg.eval.video_dir)  # (mode, seed) -> env
     agent = make_agent(cfg, env, device)
     buffer = make_buffer(cfg, scratch_dir=cfg.buffer.scratch_dir)
     counters = {"frames": 0, "updates": 0, "last_eval": float("nan")}
@@ -80,7 +80,7 @@ def main(cfg: DictConfig) -> None:
                     history = []
         collector.update_policy_weights_()
         if counters["frames"] >= next_eval or counters["frames"] >= cfg.collect.frames:
-            counters["last_eval"] = evaluate(cfg, agent, eval_envs, logger, counters["frames"], run_dir)
+            counters["last_eval"] = evaluate_agent(cfg, agent, make_eval_env, logger, counters["frames"], run_dir)
             next_eval += cfg.eval.every_frames
         if counters["frames"] >= next_ckpt or counters["frames"] >= cfg.collect.frames:
             save_run(run_dir, agent, plain_cfg, counters, buffer if cfg.checkpoint.save_buffer else None)

@@ -5,14 +5,21 @@ import torch
 from tensordict import TensorDict
 from torchrl.data import Bounded
 
-from torchrl_pqda.modules import PixelEncoder, PixelSAC, SACConfig, load_agent, load_policy, save_agent_checkpoint
+from torchrl_pqda.modules import (
+    PixelEncoder,
+    PixelSAC,
+    SACConfig,
+    load_agent,
+    load_policy,
+    save_agent_checkpoint,
+)
 
 SPEC = Bounded(-1, 1, shape=(2,))
 
 
 def fake_batch(n=8, aug=False, seed=0):
     g = torch.Generator().manual_seed(seed)
-    pix = lambda: torch.randint(0, 256, (n, 9, 84, 84), dtype=torch.uint8, generator=g)  # noqa: E731
+    pix = lambda: torch.randint(0, 256, (n, 9, 84, 84), dtype=torch.uint8, generator=g)
     td = TensorDict(
         pixels=pix(),
         action=torch.rand(n, 2, generator=g) * 2 - 1,

@@ -82,7 +82,7 @@ def test_reduce_heads_min_and_sac_terms_unchanged():
     torch.testing.assert_close(out["loss_paqc"], (q.min(0)[0] - q_aug.min(0)[0]).pow(2).mean())
     # the SAC critic loss is the same with or without the consistency term
     torch.testing.assert_close(out["loss_qvalue"], plain["loss_qvalue"])
-    assert "loss_paqc" not in plain.keys()
+    assert "loss_paqc" not in plain
 
 
 def _grads(loss, key, td):
@@ -92,7 +92,7 @@ def _grads(loss, key, td):
     for k in ("feature", "feature_aug"):
         td[k] = td[k].requires_grad_(True)
     loss(td)[key].backward()
-    nonzero = lambda ps: any(p.grad is not None and p.grad.abs().sum() > 0 for p in ps)  # noqa: E731
+    nonzero = lambda ps: any(p.grad is not None and p.grad.abs().sum() > 0 for p in ps)
     return {
         "actor": nonzero(loss.actor_network_params.values(True, True)),
         "critic": nonzero(loss.qvalue_network_params.values(True, True)),

@@ -41,8 +41,8 @@ def test_preset_collects_stores_and_updates(preset, tmp_path):
     collector.shutdown()
     sample = buffer.sample()
     assert sample["pixels"].dtype == torch.uint8
-    assert ("mask" in sample.keys()) == (cfg.mask.kind != "none")
-    assert ("pixels_aug" in sample.keys()) == (cfg.augment.kind != "none")
+    assert ("mask" in sample) == (cfg.mask.kind != "none")
+    assert ("pixels_aug" in sample) == (cfg.augment.kind != "none")
     metrics = agent.update(sample)
     expected = {"none": set(), "paqc": {"loss_paqc"}, "q_orig": {"loss_paqc"}, "svea": {"loss_svea"}}
     assert expected[cfg.agent.consistency] <= set(metrics)
@@ -61,7 +61,7 @@ def run_recipe(run_dir, *overrides):
     env = {**os.environ, "MUJOCO_GL": "egl", "RL_WARNINGS": "False"}
     cmd = [sys.executable, str(ROOT / "recipes" / "pqda_sac.py"), "budget=smoke", f"run_dir={run_dir}",
            "logger.log_every=2", "augment.pool_size=16", *overrides]
-    proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(cmd, check=False, cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return proc.stdout
 

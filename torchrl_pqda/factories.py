@@ -7,7 +7,8 @@ builds. Each takes the full config (an OmegaConf ``DictConfig`` or a plain neste
 from __future__ import annotations
 
 import functools
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import torch
 from torchrl.envs import EnvBase, Transform
@@ -52,18 +53,16 @@ def make_mask_factory(cfg: Any) -> Callable[[], Transform] | None:
     return functools.partial(GMMMaskTransform, method=_get(cfg, "mask.method", "colour"))
 
 
-def make_train_env(cfg: Any, *, seed: int | None = None, mode: str = "train", mask: bool = True) -> EnvBase:
-    """The env of the config (with the config's mask transform when ``mask``)."""
+def make_train_env(cfg: Any, *, seed: int | None = None) -> EnvBase:
+    """The training env of the config, with the config's collection-time mask transform."""
     env_cfg = cfg["env"]
-    kwargs = dict(
-        frame_stack=env_cfg["frame_stack"],
-        action_repeat=env_cfg["action_repeat"],
-        image_size=env_cfg["image_size"],
-        render_quality=env_cfg["render_quality"],
-        mask=make_mask_factory(cfg) if mask else None,
-    )
-    if mode != "train":
-        kwargs.update(mode=mode, video_dir=_get(cfg, "eval.video_dir"))
+    kwargs = {
+        "frame_stack": env_cfg["frame_stack"],
+        "action_repeat": env_cfg["action_repeat"],
+        "image_size": env_cfg["image_size"],
+        "render_quality": env_cfg["render_quality"],
+        "mask": make_mask_factory(cfg),
+    }
     return make_env(env_cfg["task"], cfg["seed"] if seed is None else seed, **kwargs)
 
 
@@ -73,7 +72,12 @@ def make_sampling_transforms(cfg: Any) -> list[Transform]:
     The random shift of ``"pixels"`` also shifts ``"mask"`` with the same offsets (one instance), so the
     augmentation that follows sees aligned masks; ``("next", "pixels")`` gets its own shift (DrQ).
     """
-    from torchrl_pqda.transforms.baselines import BackgroundReplace, ForegroundJitter, RandomConv, RandomOverlay
+    from torchrl_pqda.transforms.baselines import (
+        BackgroundReplace,
+        ForegroundJitter,
+        RandomConv,
+        RandomOverlay,
+    )
     from torchrl_pqda.transforms.fbda import FBDATransform
     from torchrl_pqda.transforms.random_shift import RandomShift
 
@@ -90,8 +94,8 @@ def make_sampling_transforms(cfg: Any) -> list[Transform]:
     if _get(cfg, "augment.shift", False):
         transforms.append(RandomShift(["pixels", "mask"] if has_mask else ["pixels"], seed=seed + 1))
         transforms.append(RandomShift([("next", "pixels")], seed=seed + 2))
-    background = dict(background=_get(cfg, "augment.background", "skimage"),
-                      pool_size=_get(cfg, "augment.pool_size", 512), seed=seed + 4)
+    background = {"background": _get(cfg, "augment.background", "skimage"),
+                      "pool_size": _get(cfg, "augment.pool_size", 512), "seed": seed + 4}
     if kind == "fbda":
         transforms.append(FBDATransform(**background))
     elif kind == "bg_only":

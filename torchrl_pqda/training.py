@@ -17,29 +17,19 @@ from torchrl_pqda.modules.agent import PixelSAC, save_agent_checkpoint
 
 
 @torch.no_grad()
-def run_episodes(
-    env: EnvBase, policy, episodes: int, *, record: bool = False
-) -> tuple[list[float], list[np.ndarray]]:
-    """Run ``episodes`` full episodes with the deterministic policy; returns their returns (and frames).
-
-    Each episode runs until the env reports done (dm_control's 1000-physics-step limit). With ``record``,
-    the newest RGB frame of every step of the first episode is returned as ``[T, H, W, 3]`` uint8.
-    """
-    returns, videos = [], []
+def record_video(env: EnvBase, policy, path: str | Path, fps: int = 25) -> None:
+    """Run one deterministic episode and write its newest frames (the last RGB of each stack) to an mp4."""
     with set_exploration_type(ExplorationType.DETERMINISTIC):
-        for i in range(episodes):
-            rollout = env.rollout(max_steps=100_000, policy=policy, break_when_any_done=True)
-            returns.append(float(rollout["next", "reward"].sum()))
-            if record and i == 0:
-                videos.append(rollout["next", "pixels"][..., -3:, :, :].permute(0, 2, 3, 1).cpu().numpy())
-    return returns, videos
+        rollout = env.rollout(max_steps=100_000, policy=policy, break_when_any_done=True)
+    env.close()
+    write_video(rollout["next", "pixels"][..., -3:, :, :].permute(0, 2, 3, 1).cpu().numpy(), path, fps)
 
 
 def write_video(frames: np.ndarray, path: str | Path, fps: int = 25) -> None:
     """Write ``[T, H, W, 3]`` uint8 RGB frames to an mp4 (OpenCV, no torchvision)."""
     import cv2
 
-    t, h, w, _ = frames.shape
+    _t, h, w, _ = frames.shape
     writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
     for frame in frames:
         writer.write(cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_RGB2BGR))

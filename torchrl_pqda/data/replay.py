@@ -8,7 +8,7 @@ Memory per stored transition at 84x84 with frame stack 3: current and next pixel
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 from tensordict.nn.common import NestedKey
 from torchrl.data import LazyMemmapStorage, TensorDictReplayBuffer

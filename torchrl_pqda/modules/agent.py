@@ -13,9 +13,10 @@ One update (DMControl-GB's SAC schedule):
 from __future__ import annotations
 
 import copy
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Literal, Sequence
+from typing import Literal
 
 import torch
 from tensordict import TensorDictBase
@@ -109,7 +110,7 @@ class PixelSAC(nn.Module):
         aug_views = [v for k, v in self.views.items() if k != "pixels"]
         self.loss.set_keys(observation=clean_feature, observation_aug=aug_views[0] if aug_views else None)
         self.loss.make_value_estimator(gamma=config.gamma)
-        self.loss.target_entropy  # SACLoss registers this buffer lazily: make state dicts match before use
+        _ = self.loss.target_entropy  # SACLoss registers this buffer lazily: make state dicts match now
         self.target_qvalue_updater = SoftUpdate(self.loss, tau=config.critic_tau)
         # What the collector and the evaluator run: online encoder then actor, on raw uint8 pixels.
         self.policy = TensorDictSequential(self.encoder, self.actor)
