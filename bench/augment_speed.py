@@ -3,9 +3,8 @@
 Usage:
     .venv/bin/python bench/augment_speed.py [--batch 128] [--reps 10] [--out results/augment/speed]
 
-Both are measured in the same run (same machine load). The update is the real ``PixelSAC.update`` from
-``torchrl_pqda.modules`` when importable, else a stand-in of the same size (4-layer conv encoder, 32 filters,
-first stride 2 -> linear 50 -> LayerNorm -> tanh, forward + backward, two 1024-1024 MLP heads). Writes
+Both are measured in the same run, round-robin (one update, then each transform once, per round), so that the
+machine's load drifts hit them alike. The update is ``PixelSAC.update`` (pixel SAC, no augmentation). Writes
 ``<out>.md`` and ``<out>.json``.
 """
 
@@ -13,15 +12,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import sys
-import time
 from pathlib import Path
 
 import torch
+from _timing import time_round_robin  # bench/_timing.py, beside this script
 from tensordict import TensorDict
+from torchrl.data import Bounded
 
 from torchrl_pqda.data.backgrounds import VideoFolderBackground, default_background
+from torchrl_pqda.modules.agent import PixelSAC
 from torchrl_pqda.transforms.baselines import BackgroundReplace, ForegroundJitter, RandomConv, RandomOverlay
 from torchrl_pqda.transforms.fbda import FBDATransform
 from torchrl_pqda.transforms.random_shift import RandomShift
@@ -48,53 +48,11 @@ def _batch(b: int, action_dim: int = 6) -> TensorDict:
     )
 
 
-def _time(fn, reps: int, warmup: int = 2) -> float:
-    for _ in range(warmup):
-        fn()
-    times = []
-    for _ in range(reps):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
-
-
 def _update_fn(batch: TensorDict):
-    """The real pixel SAC update if the agent module is importable, else the stand-in; returns (fn, label)."""
-    try:
-        from torchrl.data import Bounded
-
-        from torchrl_pqda.modules.agent import PixelSAC
-
-        agent = PixelSAC(Bounded(-1, 1, shape=(batch["action"].shape[-1],)), in_channels=9, image_size=84)
-        clean = batch.exclude("mask")
-        return (lambda: agent.update(clean.clone())), "PixelSAC.update (torchrl_pqda.modules.agent, consistency=none)"
-    except Exception as err:  # noqa: BLE001 - any import/build failure: fall back to the stand-in
-        print(f"real update unavailable ({type(err).__name__}: {err}); using the stand-in", file=sys.stderr)
-    from torch import nn
-
-    enc = nn.Sequential(
-        nn.Conv2d(9, 32, 3, stride=2), nn.ReLU(), nn.Conv2d(32, 32, 3), nn.ReLU(),
-        nn.Conv2d(32, 32, 3), nn.ReLU(), nn.Conv2d(32, 32, 3), nn.ReLU(), nn.Flatten(),
-        nn.LazyLinear(50), nn.LayerNorm(50), nn.Tanh(),
-    )
-    a = batch["action"].shape[-1]
-    heads = nn.ModuleList(
-        nn.Sequential(nn.Linear(50 + a, 1024), nn.ReLU(), nn.Linear(1024, 1024), nn.ReLU(), nn.Linear(1024, 1))
-        for _ in range(2)
-    )
-    enc(batch["pixels"][:1].float())
-    opt = torch.optim.Adam([*enc.parameters(), *heads.parameters()], lr=1e-3)
-
-    def step():
-        z = enc(batch["pixels"].float() / 255)
-        za = torch.cat([z, batch["action"]], -1)
-        loss = sum(h(za).pow(2).mean() for h in heads)
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-
-    return step, "stand-in (4x conv3x3-32, linear 50, LayerNorm, tanh; two 1024-1024 heads; fwd+bwd+Adam)"
+    """The pixel SAC update (consistency none) on the clean batch: the baseline the transforms are compared to."""
+    agent = PixelSAC(Bounded(-1, 1, shape=(batch["action"].shape[-1],)), in_channels=9, image_size=84)
+    clean = batch.exclude("mask")
+    return lambda: agent.update(clean.clone())
 
 
 def main() -> None:
@@ -102,7 +60,10 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=128)
     parser.add_argument("--reps", type=int, default=10)
     parser.add_argument("--out", default="results/augment/speed")
+    parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     args = parser.parse_args()
+    if args.threads:
+        torch.set_num_threads(args.threads)
     command = "python " + " ".join(sys.argv)
 
     batch = _batch(args.batch)
@@ -120,24 +81,24 @@ def main() -> None:
         transforms["FBDA (matrix jitter, video bg)"] = FBDATransform(
             background=VideoFolderBackground(DMCGB, size=84, max_frames=100), seed=0
         )
-    update, update_label = _update_fn(batch)
-    t_update = _time(update, reps=max(3, args.reps // 2))
-    rows = []
-    for name, t in transforms.items():
-        td = batch.select("pixels", "mask")
-        reps = 3 if "HSV" in name else args.reps
-        sec = _time(lambda t=t, td=td: t(td.clone(False)), reps=reps)
-        rows.append({"transform": name, "ms": sec * 1e3, "ratio_to_update": sec / t_update})
-    t_update2 = _time(update, reps=max(3, args.reps // 2))  # again after: the machine's load drifts
+    update = _update_fn(batch)
+    td = batch.select("pixels", "mask")
+    fns = {"update": update, **{name: (lambda t=t: t(td.clone(False))) for name, t in transforms.items()
+                                if "HSV" not in name}}
+    t = time_round_robin(fns, rounds=args.reps)
+    # the exact HSV jitter is ~30x slower: a few rounds of it beside the update
+    hsv = {n: (lambda t=tr: t(td.clone(False))) for n, tr in transforms.items() if "HSV" in n}
+    t_hsv = time_round_robin({"update": update, **hsv}, rounds=2)  # ~30x slower: fewer rounds, own baseline
+    rows = [{"transform": name, "ms": src[name] * 1e3, "ratio_to_update": src[name] / src["update"]}
+            for name in transforms for src in [t_hsv if name in hsv else t]]
     result = {
         "command": command,
         "batch": args.batch,
         "shape": [args.batch, 9, 84, 84],
         "torch": torch.__version__,
         "threads": torch.get_num_threads(),
-        "update": update_label,
-        "update_ms_before": t_update * 1e3,
-        "update_ms_after": t_update2 * 1e3,
+        "update": "PixelSAC.update, consistency=none",
+        "update_ms": t["update"] * 1e3,
         "rows": rows,
     }
     out = Path(args.out)
@@ -146,9 +107,9 @@ def main() -> None:
     lines = [
         f"`{command}`",
         "",
-        (f"Batch {args.batch} x 9 x 84 x 84 uint8, CPU, torch {torch.__version__}, {torch.get_num_threads()} threads, "
-        f"median of repeats. Update: {update_label}: {t_update * 1e3:.0f} ms before the transforms, "
-        f"{t_update2 * 1e3:.0f} ms after; ratios use the first."),
+        (f"Batch {args.batch} x 9 x 84 x 84 uint8, CPU, torch {torch.__version__}, {torch.get_num_threads()} threads. "
+         f"Each round times one pixel SAC update (PixelSAC.update, no augmentation) and each transform once; "
+         f"medians of {args.reps} rounds (the exact HSV jitter: 2). Update: {t['update'] * 1e3:.0f} ms."),
         "",
         "| transform | ms / batch | % of one SAC update |",
         "|---|---:|---:|",
