@@ -133,7 +133,7 @@ def make_agent(cfg: Any, env: EnvBase, device: torch.device | str = "cpu") -> Pi
         )
     pixels_shape = env.observation_spec["pixels"].shape
     return PixelSAC(
-        env.action_spec,
+        env.action_spec_unbatched,
         in_channels=pixels_shape[-3],
         image_size=pixels_shape[-1],
         config=SACConfig(**agent_cfg, views=views),
