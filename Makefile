@@ -16,7 +16,7 @@ EPISODES ?= 10
 MODES ?= train,dmcgb,cvdmc
 EVAL_OUT ?= results/eval
 
-.PHONY: setup train test bench lint clean eval-cvdmc
+.PHONY: setup train test bench lint clean eval-cvdmc eval-robot
 
 setup: $(STAMP)
 
@@ -48,6 +48,10 @@ bench: $(STAMP)
 eval-cvdmc: $(STAMP)
 	$(PY) recipes/eval_cvdmc.py --ckpt $(CKPT) --modes $(MODES) --episodes $(EPISODES) \
 	  $(if $(VIDEO_DIR),--video-dir $(VIDEO_DIR)) $(if $(COLOR_DIR),--color-dir $(COLOR_DIR)) --out $(EVAL_OUT) $(ARGS)
+
+# the robot tasks' train look and five test looks (the paper's Table 2)
+eval-robot: $(STAMP)
+	$(PY) recipes/eval_cvdmc.py --ckpt $(CKPT) --modes robot --episodes $(EPISODES) --out $(EVAL_OUT)/robot $(ARGS)
 
 lint: $(STAMP)
 	$(PY) -m ruff check torchrl_pqda recipes bench tests

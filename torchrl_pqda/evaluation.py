@@ -23,7 +23,7 @@ import torch
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from torchrl_pqda.envs.distractions import parse_mode
+from torchrl_pqda.envs.distractions import MODES, parse_mode
 
 __all__ = [
     "RECORD_FIELDS",
@@ -79,7 +79,7 @@ def mode_env_factory(
                 raise FileNotFoundError(f"colour folder {str(color_dir)!r} has no {level}.pt (DMC-GB's file name)")
 
     def make(mode: str, seed: int) -> EnvBase:
-        color, _, _ = parse_mode(mode)
+        color = parse_mode(mode)[0] if mode in MODES else None  # robot looks: make_env validates them
         return make_env(
             env_cfg["task"],
             seed=seed,
@@ -147,8 +147,6 @@ def evaluate(
     """
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
-    for mode in modes:
-        parse_mode(mode)
     train_seed = seed - TEST_SEED_OFFSET if train_seed is None else train_seed
     records: list[dict] = []
     for mode in modes:

@@ -70,8 +70,19 @@ def set_rng_state(state: dict) -> None:
         torch.cuda.set_rng_state_all(state["cuda"])
 
 
+def sampling_generators(replay_buffer) -> list[torch.Generator]:
+    """The own generators of a buffer's sampling-time transforms (augmentation RNG), in transform order."""
+    from torchrl_pqda.transforms import SamplingTransform
+
+    transform = getattr(replay_buffer, "_transform", None)
+    transforms = getattr(transform, "transforms", [transform] if transform is not None else [])
+    return [t.generator for t in transforms if isinstance(t, SamplingTransform)]
+
+
 def save_run(run_dir: Path, agent: PixelSAC, cfg: dict, counters: dict, replay_buffer=None) -> Path:
     """Checkpoint a run: agent (+ optimisers, targets, alpha), counters, RNG states and the replay buffer.
+
+    RNG states are torch's, numpy's, python's and those of the buffer's augmentation transforms.
 
     The checkpoint is written to a temporary file and renamed, so a run killed mid-save keeps the previous
     one. The buffer goes to ``run_dir/buffer`` (its memmap files; large).
@@ -85,7 +96,8 @@ def save_run(run_dir: Path, agent: PixelSAC, cfg: dict, counters: dict, replay_b
         tmp_buffer.rename(run_dir / "buffer")
     path = run_dir / "checkpoint.pt"
     tmp = run_dir / "checkpoint.pt.tmp"
-    save_agent_checkpoint(tmp, agent, cfg, extra={"counters": counters, "rng": rng_state(),
+    rng = {**rng_state(), "sampling": [g.get_state() for g in sampling_generators(replay_buffer)]}
+    save_agent_checkpoint(tmp, agent, cfg, extra={"counters": counters, "rng": rng,
                                                    "has_buffer": replay_buffer is not None})
     tmp.replace(path)
     return path
@@ -101,6 +113,8 @@ def load_run(run_dir: Path, agent: PixelSAC, replay_buffer=None) -> dict:
     if replay_buffer is not None and ckpt.get("has_buffer"):
         replay_buffer.loads(run_dir / "buffer")
     set_rng_state(ckpt["rng"])
+    for generator, state in zip(sampling_generators(replay_buffer), ckpt["rng"].get("sampling", [])):
+        generator.set_state(state)
     return ckpt["counters"]
 
 

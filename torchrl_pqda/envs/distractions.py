@@ -627,20 +627,25 @@ def make_distraction(
 
 
 def modes_from_arg(modes: str | Sequence[str]) -> list[str]:
-    """Expands a comma-separated mode list; ``"dmcgb"``, ``"cvdmc"`` and ``"all"`` name groups.
+    """Expands a comma-separated mode list; ``"dmcgb"``, ``"cvdmc"``, ``"all"`` and ``"robot"`` name groups.
+
+    ``"robot"`` is the robot tasks' six looks (``train``, ``test1``..``test5``), which only robot tasks take.
 
     Examples:
         >>> modes_from_arg("train,cvdmc")[:2]
         ['train', 'cvdmc_color_easy_video_easy']
     """
     items = modes.split(",") if isinstance(modes, str) else list(modes)
-    groups = {"dmcgb": list(DMCGB_MODES), "cvdmc": list(CVDMC_MODES), "all": list(MODES)}
+    from torchrl_pqda.envs.robot import LOOKS
+
+    groups = {"dmcgb": list(DMCGB_MODES), "cvdmc": list(CVDMC_MODES), "all": list(MODES), "robot": list(LOOKS)}
     out: list[str] = []
     for m in (s.strip() for s in items):
         if not m:
             continue
         for x in groups.get(m, [m]):
-            parse_mode(x)
+            if x not in LOOKS:
+                parse_mode(x)
             if x not in out:
                 out.append(x)
     return out
