@@ -1,4 +1,7 @@
-"""torchrl-pqda: PQDA (policy-aligned Q-consistency + decoupled augmentation) as TorchRL components."""
+"""torchrl-pqda: PQDA (policy-aligned Q-consistency + decoupled augmentation) as TorchRL components.
+
+Importing any submodule runs this file first, so MUJOCO_GL is set before dm_control is imported.
+"""
 
 import os
 

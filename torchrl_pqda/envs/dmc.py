@@ -9,10 +9,13 @@ physics step as TorchRL's ``frame_skip`` on a pixel ``DMControlEnv`` would.
 from __future__ import annotations
 
 import functools
-from typing import Callable, Literal, Protocol, Sequence
+from collections.abc import Callable, Sequence
+from typing import Literal, Protocol
 
 import numpy as np
 import torch
+from dm_control import suite
+from dm_control.suite.wrappers import pixels
 from torchrl.envs import (
     CatFrames,
     Compose,
@@ -27,12 +30,8 @@ from torchrl.envs import (
     TransformedEnv,
 )
 
-import torchrl_pqda  # noqa: F401, I001  (sets MUJOCO_GL before dm_control is imported)
-from dm_control import suite
-from dm_control.suite.wrappers import pixels
-
 from torchrl_pqda.envs import robot
-from torchrl_pqda.envs.distractions import DistractionFactory, parse_mode
+from torchrl_pqda.envs.distractions import DistractionFactory
 
 # DMControl-GB action repeats (Hansen et al.): cartpole 8, finger 2, everything else 4.
 TASKS: dict[str, dict] = {
@@ -220,17 +219,15 @@ def make_env(
     parse_task(task)
     if robot.is_robot_task(task):  # the robot tasks' own looks (train, test1..test5): see envs/robot.py
         distraction = robot.look_distraction(mode, distraction)
-    else:
-        parse_mode(mode)
-    if mode != "train" and not robot.is_robot_task(task):
+    elif mode != "train":
         if distraction is not None:
             raise ValueError(f"Pass either mode={mode!r} or a distraction, not both (got {distraction!r}).")
         distraction = DistractionFactory(mode, video_dir=video_dir, color_file=color_file)  # validates inputs
-    kwargs = dict(
-        task=task, frame_stack=frame_stack, action_repeat=action_repeat, image_size=image_size,
-        camera_id=camera_id, render_quality=render_quality, mask=mask, distraction=distraction,
-        device=device,
-    )
+    kwargs = {
+        "task": task, "frame_stack": frame_stack, "action_repeat": action_repeat, "image_size": image_size,
+        "camera_id": camera_id, "render_quality": render_quality, "mask": mask, "distraction": distraction,
+        "device": device,
+    }
     if num_envs > 1:
         for name in ("mask", "distraction"):
             if kwargs[name] is not None and not callable(kwargs[name]) or isinstance(kwargs[name], Transform):
