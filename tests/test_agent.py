@@ -86,13 +86,13 @@ def test_update_changes_encoder_through_critic_and_steps_targets():
     assert {"loss_actor", "loss_qvalue", "loss_alpha", "alpha", "q_mean"} <= set(metrics)
 
 
-def test_encoder_runs_once_per_batch():
+def test_encoder_runs_once_per_batch_and_view():
     agent = small_agent(consistency="paqc")
     calls = []
     agent.encoder.module.register_forward_hook(lambda m, i, o: calls.append(i[0].shape[0]))
     agent.target_encoder.module.register_forward_hook(lambda m, i, o: calls.append(-i[0].shape[0]))
     agent.update(fake_batch(n=8, aug=True))
-    assert calls == [16, -8]  # online: clean + augmented in one call; target: next frames once
+    assert calls == [8, 8, -8]  # online: once per view (clean, augmented); target: next frames once
 
 
 def test_one_update_on_a_real_env_batch():

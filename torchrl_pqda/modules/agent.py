@@ -2,8 +2,8 @@
 
 One update (DMControl-GB's SAC schedule):
 
-1. the encoder runs **once** on the clean and augmented views together, with gradient, and the target
-   encoder runs once on the next frames without gradient (:meth:`PixelSAC.encode`);
+1. the encoder runs **once per view** (clean, augmented), with gradient, and the target encoder runs once on
+   the next frames without gradient (:meth:`PixelSAC.encode`);
 2. the loss (:class:`~torchrl_pqda.objectives.PAQCLoss`, a ``SACLoss``) reads those features;
 3. the critic optimiser steps the Q heads *and* the encoder every update; the actor and temperature step
    every ``actor_update_freq`` updates; the target Q heads (tau 0.01) and target encoder (tau 0.05) are
@@ -127,17 +127,17 @@ class PixelSAC(nn.Module):
         self.register_buffer("num_updates", torch.zeros((), dtype=torch.long))
 
     def encode(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """Write the features every view needs, running each encoder once.
+        """Write the features every view needs, running the online encoder once per view, the target once.
 
-        The online encoder sees all present views (clean, augmented) concatenated in one batch, with
-        gradient: the critic loss trains it through these features. The target encoder sees the next frames,
-        without gradient: they only feed the TD target.
+        The online encoder sees each present view (clean, augmented), with gradient: the critic loss trains
+        it through these features. The target encoder sees the next frames, without gradient: they only feed
+        the TD target. Views are encoded one call each rather than concatenated: on CPU a 2B batch crosses
+        glibc's mmap threshold (32 MB activations at B=128), and the page faults made one 2B call 1.6x
+        slower than two B calls here; on a GPU the difference is a kernel launch.
         """
-        views = [(pix, feat) for pix, feat in self.views.items() if pix in tensordict.keys(True)]
-        pixels = torch.cat([tensordict.get(pix) for pix, _ in views], 0)
-        features = self.encoder.module(pixels).split(tensordict.shape[0], 0)
-        for (_, feat), value in zip(views, features):
-            tensordict.set(feat, value)
+        for pixels_key, feature_key in self.views.items():
+            if pixels_key in tensordict.keys(True):
+                tensordict.set(feature_key, self.encoder.module(tensordict.get(pixels_key)))
         with torch.no_grad():
             tensordict.set(("next", self.views["pixels"]), self.target_encoder.module(tensordict["next", "pixels"]))
         return tensordict
