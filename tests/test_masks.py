@@ -265,7 +265,8 @@ def test_masks_cached_in_replay_buffer(tmp_path):
     def make():
         return TransformedEnv(
             MovingSquareEnv(episode_len=25),
-            Compose(GMMMaskTransform(warmup_frames=2), CatFrames(N=3, dim=-3, in_keys=["pixels", "mask"])),
+            # the colour model needs a few frames of motion before its mask is meaningful: warm up past them
+            Compose(GMMMaskTransform(warmup_frames=6), CatFrames(N=3, dim=-3, in_keys=["pixels", "mask"])),
         )
 
     collector = Collector(make, frames_per_batch=60, total_frames=60)
