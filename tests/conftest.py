@@ -4,3 +4,14 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("RL_WARNINGS", "False")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+import torch  # noqa: E402
+
+
+@pytest.fixture(autouse=True)
+def _seed_global_rngs():
+    """Every test starts from the same global RNG state, whatever ran before it (sampling, init, ...)."""
+    torch.manual_seed(0)
+    np.random.seed(0)
