@@ -6,6 +6,9 @@ VENV ?= .venv
 PYTHON ?= python3
 TORCH_SPEC ?= torch==2.13.0
 PY := $(VENV)/bin/python
+# glibc returns every allocation above 32 MB to the OS and page-faults it back on the next update; keeping them
+# made a CPU update 1.4x faster here (bench/update_speed.py). No effect on a GPU run's device memory.
+export MALLOC_MMAP_THRESHOLD_ ?= 4000000000
 STAMP := $(VENV)/.installed
 ARGS ?=
 # make eval-cvdmc: checkpoints (a glob; several seeds), DMC-GB video folder, episodes per mode, modes, output
