@@ -83,3 +83,11 @@ def test_smoke_run_writes_logs_and_checkpoint_then_resumes(tmp_path):
     assert ckpt["counters"]["frames"] == 160
     evals = (run_dir / "scalars" / "eval" / "return_train.csv").read_text().split()
     assert [line.split(",")[0] for line in evals] == ["96", "160"]
+
+
+def test_buffer_capacity_is_capped_at_the_transitions_a_run_collects():
+    from torchrl_pqda.factories import buffer_capacity
+
+    cfg = config("budget=cpu")  # 40k frames at action repeat 8: 5000 transitions
+    assert buffer_capacity(cfg) == 5000
+    assert buffer_capacity(config("budget=cpu", "buffer.capacity=100")) == 100

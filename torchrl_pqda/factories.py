@@ -109,11 +109,21 @@ def make_sampling_transforms(cfg: Any) -> list[Transform]:
     return transforms
 
 
+def buffer_capacity(cfg: Any) -> int:
+    """``buffer.capacity``, capped at the transitions the run will collect (``collect.frames / action_repeat``).
+
+    A ``LazyMemmapStorage`` allocates its whole capacity: with no ``scratch_dir`` it lives in ``/dev/shm``, so an
+    uncapped 100k buffer (17 GB with masks) for a 5k-step run fills the RAM of a small machine.
+    """
+    steps = -(-int(cfg["collect"]["frames"]) // int(cfg["env"]["action_repeat"]))
+    return max(1, min(int(cfg["buffer"]["capacity"]), steps))
+
+
 def make_buffer(cfg: Any, scratch_dir: str | None = None):
     """The replay buffer of the config with its sampling-time transforms."""
     buf = cfg["buffer"]
     return make_replay_buffer(
-        buf["capacity"],
+        buffer_capacity(cfg),
         buf["batch_size"],
         scratch_dir=scratch_dir or buf.get("scratch_dir"),
         transforms=make_sampling_transforms(cfg),
