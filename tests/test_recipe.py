@@ -68,12 +68,13 @@ def run_recipe(run_dir, *overrides):
 
 def test_smoke_run_writes_logs_and_checkpoint_then_resumes(tmp_path):
     run_dir = tmp_path / "run"
-    out = run_recipe(run_dir)
+    out = run_recipe(run_dir, "eval.modes=[color_hard]")
     assert "done: 96 frames" in out
     ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=False)
     # updates start once the 48 seed frames are in: agent steps 6..12 each update once
     assert ckpt["counters"]["frames"] == 96 and ckpt["counters"]["updates"] == 7
     assert (run_dir / "scalars" / "eval" / "return_train.csv").is_file()
+    assert (run_dir / "scalars" / "eval" / "return_color_hard.csv").is_file()  # test modes beside the train look
     assert (run_dir / "scalars" / "train" / "loss_paqc.csv").is_file()
     assert (run_dir / "buffer").is_dir()
 

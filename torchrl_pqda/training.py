@@ -1,7 +1,8 @@
-"""Pieces of the training loop a user may reuse: evaluation episodes, loggers, run checkpoints, eval videos."""
+"""Pieces of the training loop a user may reuse: loggers, run checkpoints (and resume), eval videos."""
 
 from __future__ import annotations
 
+import json
 import random
 import shutil
 from pathlib import Path
@@ -9,7 +10,7 @@ from typing import Any
 
 import numpy as np
 import torch
-from tensordict import TensorDictBase
+from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
@@ -103,6 +104,24 @@ def save_run(run_dir: Path, agent: PixelSAC, cfg: dict, counters: dict, replay_b
     return path
 
 
+def refill_buffer(replay_buffer, path: Path) -> int:
+    """Extend ``replay_buffer`` with the transitions a ``dumps`` folder holds; returns how many.
+
+    Unlike ``replay_buffer.loads``, the two capacities may differ (a resumed run with a larger frame budget
+    gets a larger buffer): the stored transitions are read from the memmap files and written again.
+    """
+    meta = json.loads((path / "storage" / "storage_metadata.json").read_text())
+    stored = TensorDict.load_memmap(path / "storage")[: meta["len"]]
+    if len(stored) > replay_buffer.storage.max_size:
+        raise ValueError(
+            f"{str(path)!r} holds {len(stored)} transitions, more than the buffer's capacity "
+            f"{replay_buffer.storage.max_size}; raise buffer.capacity to resume."
+        )
+    if len(stored):
+        replay_buffer.extend(stored.exclude("index"))
+    return len(stored)
+
+
 def load_run(run_dir: Path, agent: PixelSAC, replay_buffer=None) -> dict:
     """Restore what :func:`save_run` wrote into ``agent`` (and ``replay_buffer``); returns the counters."""
     path = run_dir / "checkpoint.pt"
@@ -111,7 +130,7 @@ def load_run(run_dir: Path, agent: PixelSAC, replay_buffer=None) -> dict:
     ckpt = torch.load(path, map_location=next(agent.parameters()).device, weights_only=False)
     agent.load_full_state_dict(ckpt["agent"])
     if replay_buffer is not None and ckpt.get("has_buffer"):
-        replay_buffer.loads(run_dir / "buffer")
+        refill_buffer(replay_buffer, run_dir / "buffer")
     set_rng_state(ckpt["rng"])
     for generator, state in zip(sampling_generators(replay_buffer), ckpt["rng"].get("sampling", [])):
         generator.set_state(state)
