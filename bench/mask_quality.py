@@ -25,7 +25,9 @@ from torchrl_pqda.envs.dmc import make_env, pixel_physics
 from torchrl_pqda.transforms.gmm_mask import GMMMaskTransform
 from torchrl_pqda.transforms.gt_mask import GTMaskTransform, segmentation_mask
 
-TASKS = ["cartpole-swingup", "finger-spin", "walker-stand", "walker-walk", "cheetah-run"]
+# the five DMControl tasks of the IoU goal, then the robot tasks (robot + peg + box are foreground)
+TASKS = ["cartpole-swingup", "finger-spin", "walker-stand", "walker-walk", "cheetah-run", "robot-reach",
+         "robot-peg_in_box"]
 MODES = ["colour", "mog2"]
 
 
@@ -70,6 +72,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--skip", type=int, default=10, help="warm-up frames left out of the IoU")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=Path("results/masks"))
+    ap.add_argument("--tasks", default=",".join(TASKS), help="comma-separated tasks")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     import matplotlib
@@ -79,7 +82,7 @@ def main(argv: list[str] | None = None) -> None:
 
     results: dict = {}
     show = []
-    for i, task in enumerate(TASKS):
+    for i, task in enumerate(args.tasks.split(",")):
         frames, gts, gt_ms = collect(task, args.episodes, args.steps, args.seed + 100 * i)
         row = {"frames": len(frames), "gt_ms": round(gt_ms, 3)}
         masks = {}
