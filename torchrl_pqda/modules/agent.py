@@ -131,7 +131,8 @@ class PixelSAC(nn.Module):
 
         The online encoder sees each present view (clean, augmented), with gradient: the critic loss trains
         it through these features. The target encoder sees the next frames, without gradient: they only feed
-        the TD target. Views are encoded one call each rather than concatenated: on CPU a 2B batch crosses
+        the TD target, where ``SACLoss`` also runs the actor on them for the next action (DMControl-GB runs
+        the actor on online-encoder features there; one encoder pass fewer is our choice, per DESIGN). Views are encoded one call each rather than concatenated: on CPU a 2B batch crosses
         glibc's mmap threshold (32 MB activations at B=128), and the page faults made one 2B call 1.6x
         slower than two B calls here; on a GPU the difference is a kernel launch.
         """
