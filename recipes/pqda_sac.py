@@ -47,7 +47,7 @@ def main(cfg: DictConfig) -> None:
     env = make_train_env(cfg)
     make_eval_env = mode_env_factory(plain_cfg["env"], video_dir=cfg.eval.video_dir)  # (mode, seed) -> env
     agent = make_agent(cfg, env, device)
-    buffer = make_buffer(cfg, scratch_dir=cfg.buffer.scratch_dir)
+    buffer = make_buffer(cfg)
     counters = {"frames": 0, "updates": 0, "last_eval": float("nan")}
     if cfg.resume:
         counters = load_run(run_dir, agent, buffer)
