@@ -2,9 +2,16 @@
 
 from __future__ import annotations
 
+import os
 import statistics
 import time
 from collections.abc import Callable
+
+
+def env_prefix() -> str:
+    """The allocator setting a timing depends on, as a shell prefix for the command line written with results."""
+    value = os.environ.get("MALLOC_MMAP_THRESHOLD_")
+    return f"MALLOC_MMAP_THRESHOLD_={value} " if value else ""
 
 
 def time_round_robin(fns: dict[str, Callable[[], object]], rounds: int, warmup: int = 1) -> dict[str, float]:

@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 import torch
-from _timing import time_round_robin  # bench/_timing.py, beside this script
+from _timing import env_prefix, time_round_robin  # bench/_timing.py, beside this script
 from tensordict import TensorDict
 from torchrl.data import Bounded
 
@@ -64,7 +64,7 @@ def main() -> None:
     args = parser.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
-    command = "python " + " ".join(sys.argv)
+    command = env_prefix() + "python " + " ".join(sys.argv)
 
     batch = _batch(args.batch)
     bg = default_background(pool_size=1024, size=84)

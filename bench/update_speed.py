@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 import torch
-from _timing import time_round_robin  # bench/_timing.py, beside this script
+from _timing import env_prefix, time_round_robin  # bench/_timing.py, beside this script
 from tensordict import TensorDict
 from tensordict.nn import ProbabilisticTensorDictSequential, TensorDictModule, TensorDictSequential
 
@@ -144,7 +144,7 @@ def main() -> None:
             e2e[algo] = end_to_end(algo, args.e2e_steps)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    cmd = "python " + " ".join(sys.argv)
+    cmd = env_prefix() + "python " + " ".join(sys.argv)
     lines = [f"Command: `{cmd}`", "",
              (f"torch {torch.__version__}, {torch.get_num_threads()} threads, batch {args.batch}, median of "
              f"{args.rounds} round-robin rounds. Absolute times depend on machine load; the ratios are the result."),
