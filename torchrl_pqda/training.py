@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 import torch
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDict
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
@@ -141,8 +141,3 @@ def metrics_mean(history: list[dict[str, float]]) -> dict[str, float]:
     """Average a list of per-update metric dicts (keys may differ between updates)."""
     keys = {k for m in history for k in m}
     return {k: float(np.mean([m[k] for m in history if k in m])) for k in sorted(keys)}
-
-
-def frames_of(tensordict: TensorDictBase, action_repeat: int) -> int:
-    """Environment frames in a collected batch (agent steps x action repeat, DMC-GB's unit)."""
-    return tensordict.numel() * action_repeat
