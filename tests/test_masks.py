@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import pickle
 
 import numpy as np
@@ -16,6 +17,7 @@ from torchrl.envs.utils import check_env_specs
 from torchrl_pqda.envs.dmc import make_env, pixel_physics
 from torchrl_pqda.transforms.gmm_mask import GMMMaskTransform
 from torchrl_pqda.transforms.gt_mask import GTMaskTransform, segmentation_mask
+from torchrl_pqda.transforms.mask_models import ColourChangeModel
 
 H = W = 48
 SIDE = 8
@@ -87,6 +89,36 @@ class MovingSquareEnv(EnvBase):
         return seed
 
 
+class ReplacedTargetEnv(MovingSquareEnv):
+    """The moving square plus a red target square re-placed at each reset and still within an episode.
+
+    Like the robot tasks' reach target and box: the motion within an episode never reveals it.
+    """
+
+    TARGET = 6
+
+    def __init__(self, episode_len: int = 15, seed: int = 0):
+        super().__init__(episode_len=episode_len)
+        self.rng = np.random.default_rng(seed)
+        self.target_at = (0, 0)
+
+    def target_truth(self) -> torch.Tensor:
+        """The target's visible ``[H, W]`` mask (the moving square is drawn over it)."""
+        y, x = self.target_at
+        m = torch.zeros(H, W, dtype=torch.uint8)
+        m[y : y + self.TARGET, x : x + self.TARGET] = 1
+        return m & (1 - self.truth(self.t))
+
+    def _obs(self) -> TensorDict:
+        out = super()._obs()
+        out["pixels"][:, self.target_truth().bool()] = torch.tensor([220, 30, 30], dtype=torch.uint8)[:, None]
+        return out
+
+    def _reset(self, tensordict):
+        self.target_at = tuple(int(v) for v in self.rng.integers(0, H - self.TARGET, size=2))
+        return super()._reset(tensordict)
+
+
 def masked(env=None, **kwargs) -> TransformedEnv:
     return TransformedEnv(env if env is not None else MovingSquareEnv(), GMMMaskTransform(**kwargs))
 
@@ -99,7 +131,7 @@ def iou(a: torch.Tensor, b: torch.Tensor) -> float:
 # -- GMMMaskTransform on the mock env --------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("method", ["colour", "mog2"])
+@pytest.mark.parametrize("method", ["colour_change", "colour", "mog2"])
 def test_mask_covers_moving_object_after_warmup(method):
     env = masked(method=method, warmup_frames=5)
     td = env.rollout(30)
@@ -168,15 +200,21 @@ def test_batched_env_partial_reset_outside_workers():
     assert torch.equal(t._last_mask[1], before[1])
 
 
-def test_parallel_env_outside_workers():
-    env = masked(ParallelEnv(2, MovingSquareEnv), warmup_frames=0)
+def test_parallel_env_inside_and_outside_workers():
+    # Inside: each worker's square starts elsewhere, so a model shared between workers would mix the two.
+    # Outside: one transform on the batched env keeps one model per worker row. One ParallelEnv for both (cost).
+    starts = [0, 7]
+    workers = [functools.partial(masked, MovingSquareEnv(start=s), warmup_frames=0) for s in starts]
+    env = TransformedEnv(ParallelEnv(2, workers), GMMMaskTransform(out_keys=["mask_outside"], warmup_frames=0))
     try:
         check_env_specs(env)
         td = env.rollout(15)
-        assert td["next", "mask"].shape == (2, 15, 1, H, W)
+        assert td["next", "mask"].shape == td["next", "mask_outside"].shape == (2, 15, 1, H, W)
         assert len(env.transform._models) == 2
-        truth = MovingSquareEnv().truth(15)
-        assert iou(td["next", "mask"][0, -1, 0], truth) > 0.8 and iou(td["next", "mask"][1, -1, 0], truth) > 0.8
+        for w, s in enumerate(starts):
+            truth = MovingSquareEnv(start=s).truth(15)
+            assert iou(td["next", "mask"][w, -1, 0], truth) > 0.8
+            assert iou(td["next", "mask_outside"][w, -1, 0], truth) > 0.8
     finally:
         env.close()
 
@@ -207,6 +245,27 @@ def test_no_env_batched_call_one_model_per_row():
         out = t(TensorDict(pixels=pix, batch_size=[2]))
     assert len(t._models) == 2 and out["mask"].shape == (2, 1, H, W)
     assert iou(out["mask"][0, 0], envs[0].truth(11)) > 0.8 and iou(out["mask"][1, 0], envs[1].truth(11)) > 0.8
+
+
+def test_colour_change_finds_target_replaced_each_episode():
+    # Learnt across episodes: the target moves only between episodes, yet after a few its colour is foreground.
+    env = masked(ReplacedTargetEnv(), warmup_frames=0)  # the default method, colour_change
+    td = env.rollout(15)
+    assert (td["next", "mask"][-1, 0] & env.base_env.target_truth()).sum() == 0  # not in the first episode
+    for _ in range(3):
+        env.rollout(15)
+    td = env.rollout(15)
+    base = env.base_env
+    target = base.target_truth()
+    masks = td["next", "mask"][:, 0]
+    assert target.sum() > 0
+    covered = [(m & target).sum().item() / target.sum().item() for m in masks]
+    assert min(covered) > 0.9, covered
+    # ... the moving square is still covered, and little else is (a few pixels where the old target was)
+    for t, m in enumerate(masks):
+        square, wanted = base.truth(t + 1), base.truth(t + 1) | target
+        assert (m & square).sum() == square.sum(), t
+        assert m.sum() < 1.5 * wanted.sum(), t
 
 
 # -- errors ----------------------------------------------------------------------------------------------------
@@ -250,6 +309,7 @@ def test_wrong_key_raises():
         ({"on_reset": "sometimes"}, "on_reset"),
         ({"method": "knn"}, "method"),
         ({"colour_ratio": 0.0}, "colour_ratio"),
+        ({"change_threshold": 300}, "change_threshold"),
         ({"in_keys": ["a", "b"]}, "one pixel key"),
     ],
 )
@@ -265,8 +325,8 @@ def test_masks_cached_in_replay_buffer(tmp_path):
     def make():
         return TransformedEnv(
             MovingSquareEnv(episode_len=25),
-            # the colour model needs a few frames of motion before its mask is meaningful: warm up past them
-            Compose(GMMMaskTransform(warmup_frames=6), CatFrames(N=3, dim=-3, in_keys=["pixels", "mask"])),
+            # the colour models need a few frames of motion before their masks are meaningful: warm up past them
+            Compose(GMMMaskTransform(warmup_frames=8), CatFrames(N=3, dim=-3, in_keys=["pixels", "mask"])),
         )
 
     collector = Collector(make, frames_per_batch=60, total_frames=60)
@@ -283,20 +343,38 @@ def test_masks_cached_in_replay_buffer(tmp_path):
     assert torch.equal(sample["mask"], data["mask"][idx])
     assert torch.equal(sample["next", "mask"], data["next", "mask"][idx])
     assert torch.equal(sample["next", "pixels"], data["next", "pixels"][idx])
-    # The stored newest-frame mask is the object seen in that very frame (after warm-up).
-    pos = data["next", "position"][idx]
-    for j in range(len(idx)):
-        y, x = pos[j].tolist()
+    # Every stored newest-frame mask past the warm-up is the object seen in that very frame. Warm-up masks are all
+    # ones (the default warmup_mask) and only the stream's first frames are warm-up (on_reset="keep"): the
+    # check must cover almost every stored step, so it cannot pass by skipping them all.
+    checked = 0
+    for t in range(60):
+        y, x = data["next", "position"][t].tolist()
         truth = torch.zeros(H, W, dtype=torch.uint8)
         truth[y : y + SIDE, x : x + SIDE] = 1
-        m = sample["next", "mask"][j, -1]
-        if not m.all():  # not a warm-up frame
-            assert iou(m, truth) > 0.7
+        m = stored["next", "mask"][t, -1]
+        if not m.all():
+            assert iou(m, truth) > 0.7, t
+            checked += 1
+    assert checked >= 60 - 8, checked
 
 
-def test_colour_method_needs_rgb():
-    with pytest.raises(ValueError, match="RGB"):
-        GMMMaskTransform()(TensorDict(pixels=torch.zeros(1, H, W, dtype=torch.uint8), batch_size=[]))
+@pytest.mark.parametrize("method", ["colour_change", "colour"])
+def test_colour_methods_need_rgb(method):
+    with pytest.raises(ValueError, match="RGB.*mog2"):
+        GMMMaskTransform(method=method)(TensorDict(pixels=torch.zeros(1, H, W, dtype=torch.uint8), batch_size=[]))
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [({"change_threshold": 0}, "change_threshold"), ({"levels": 0}, "levels"), ({"step": 0}, "step"),
+     ({"mean_frames": -1}, "mean_frames"), ({"max_hole": 1.5}, "shares")],
+)
+def test_colour_change_model_validation(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ColourChangeModel(**kwargs)
+
+
+def test_mog2_takes_greyscale():
     out = GMMMaskTransform(method="mog2")(TensorDict(pixels=torch.zeros(1, H, W, dtype=torch.uint8), batch_size=[]))
     assert out["mask"].shape == (1, H, W)
 

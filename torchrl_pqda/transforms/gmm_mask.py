@@ -12,11 +12,18 @@ from tensordict.utils import NestedKey
 from torchrl.data import Bounded, Composite
 from torchrl.envs import Transform
 
-from torchrl_pqda.transforms._background_model import ColourMotionModel, MOG2Model, MOG2Params, ShadowHandling
+from torchrl_pqda.transforms.mask_models import (
+    ColourChangeModel,
+    ColourMotionModel,
+    MOG2Model,
+    MOG2Params,
+    ShadowHandling,
+)
 
 __all__ = ["GMMMaskTransform"]
 
-MaskMethod = Literal["colour", "mog2"]
+MaskMethod = Literal["colour_change", "colour", "mog2"]
+METHODS = ("colour_change", "colour", "mog2")
 OnReset = Literal["keep", "fresh"]
 WarmupMask = Literal["foreground", "background", "model"]
 
@@ -40,17 +47,21 @@ class GMMMaskTransform(Transform):
       rows being reset; the other rows are not fed twice and keep their last mask.
     * At an episode boundary the reset frame is fed to the row's model: with ``on_reset="keep"`` (default)
       the model carries over from the previous episode (the training look is fixed, so what it learnt still
-      holds); with ``on_reset="fresh"`` a new model is built and warms up again.
+      holds, and ``"colour_change"`` learns objects re-placed at each reset from it); with
+      ``on_reset="fresh"`` a new model is built and warms up again.
 
     Args:
         in_keys: the pixel key, one key. Defaults to ``["pixels"]``.
         out_keys: the mask key, one key. Defaults to ``["mask"]``.
-        method: the background model. ``"colour"`` (default): MOG2's per-pixel motion cue pooled over a
-            global chromaticity histogram learnt online (see
-            :class:`~torchrl_pqda.transforms._background_model.ColourMotionModel`); mean IoU 0.76-0.83 against
-            the ground truth on five DMC tasks at under 1 ms per 84x84 frame (``bench/mask_quality.py``,
-            ``results/masks/quality.md``). ``"mog2"``: OpenCV's MOG2 alone, the paper's mask (eq. 1-2; IoU
-            0.2-0.5 on the same frames, because tracking cameras slide the floor). ``"colour"`` needs RGB.
+        method: the background model (each one in ``torchrl_pqda/transforms/mask_models/``; their IoU against
+            the ground truth and cost per setting are in ``results/masks/``, made by ``bench/mask_quality.py``).
+            ``"colour_change"`` (default): colours that often differ strongly from a per-pixel running-median
+            background, learnt across episodes
+            (:class:`~torchrl_pqda.transforms.mask_models.colour_change.ColourChangeModel`); it runs no
+            mixture, so the MOG2 arguments below do not apply to it. ``"colour"``: MOG2's per-pixel motion cue
+            pooled over a chromaticity histogram
+            (:class:`~torchrl_pqda.transforms.mask_models.colour_motion.ColourMotionModel`). ``"mog2"``:
+            OpenCV's MOG2 alone, the paper's mask (eq. 1-2). The two colour methods need RGB.
         history: ``T`` in eq. 2, frames the background mixture is estimated from (OpenCV default 500).
         var_threshold: ``c_thr`` in eq. 1, MOG2's squared Mahalanobis threshold (OpenCV default 16).
         n_mixtures: ``M`` in eq. 2, Gaussian components per pixel (OpenCV default 5).
@@ -60,6 +71,8 @@ class GMMMaskTransform(Transform):
         shadows: whether a detected shadow counts as ``"background"`` (default) or ``"foreground"``.
         colour_ratio: ``"colour"`` only: how many times the background's motion rate a colour's rate must
             exceed to be foreground.
+        change_threshold: ``"colour_change"`` only: per-channel difference (0-255) from a pixel's background
+            above which the pixel changed.
         warmup_frames: frames a fresh model sees before its mask is used. The paper leaves warm-up open;
             during it the transform writes ``warmup_mask``.
         warmup_mask: the mask written during warm-up: ``"foreground"`` (all ones, default: augmentation then
@@ -86,7 +99,7 @@ class GMMMaskTransform(Transform):
         in_keys: Sequence[NestedKey] | None = None,
         out_keys: Sequence[NestedKey] | None = None,
         *,
-        method: MaskMethod = "colour",
+        method: MaskMethod = "colour_change",
         history: int = 500,
         var_threshold: float = 16.0,
         n_mixtures: int = 5,
@@ -94,6 +107,7 @@ class GMMMaskTransform(Transform):
         detect_shadows: bool = True,
         shadows: ShadowHandling = "background",
         colour_ratio: float = 3.0,
+        change_threshold: float = 50.0,
         warmup_frames: int = 10,
         warmup_mask: WarmupMask = "foreground",
         on_reset: OnReset = "keep",
@@ -106,10 +120,12 @@ class GMMMaskTransform(Transform):
                 f"GMMMaskTransform takes one pixel key and one mask key, got in_keys={in_keys}, "
                 f"out_keys={out_keys}."
             )
-        if method not in ("colour", "mog2"):
-            raise ValueError(f"method must be 'colour' or 'mog2', got {method!r}.")
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {method!r}.")
         if colour_ratio <= 0:
             raise ValueError(f"colour_ratio must be > 0, got {colour_ratio}.")
+        if not 0 < change_threshold < 255:
+            raise ValueError(f"change_threshold must be in (0, 255), got {change_threshold}.")
         if warmup_frames < 0:
             raise ValueError(f"warmup_frames must be >= 0, got {warmup_frames}.")
         if warmup_mask not in ("foreground", "background", "model"):
@@ -123,6 +139,7 @@ class GMMMaskTransform(Transform):
             learning_rate=learning_rate, detect_shadows=detect_shadows, shadows=shadows,
         )
         self.colour_ratio = colour_ratio
+        self.change_threshold = change_threshold
         self.warmup_frames = warmup_frames
         self.warmup_mask = warmup_mask
         self.on_reset = on_reset
@@ -139,6 +156,8 @@ class GMMMaskTransform(Transform):
         self._last_mask: torch.Tensor | None = None  # [N, 1, H, W], for rows a partial reset leaves alone
 
     def _new_model(self):
+        if self.method == "colour_change":
+            return ColourChangeModel(change_threshold=self.change_threshold)
         if self.method == "colour":
             return ColourMotionModel(self.mog2_params, ratio=self.colour_ratio)
         return MOG2Model(self.mog2_params)
@@ -195,8 +214,11 @@ class GMMMaskTransform(Transform):
                 f"{list(tensordict.keys(include_nested=True, leaves_only=True))}. Pass in_keys=[...]."
             )
         self._check_pixels(pixels)
-        if self.method == "colour" and pixels.shape[-3] != 3:
-            raise ValueError(f"method='colour' needs RGB pixels at {key!r}, got {pixels.shape[-3]} channel(s).")
+        if self.method != "mog2" and pixels.shape[-3] != 3:
+            raise ValueError(
+                f"method={self.method!r} needs RGB pixels at {key!r}, got {pixels.shape[-3]} channel(s); "
+                "method='mog2' takes greyscale."
+            )
         return pixels
 
     # -- masks -----------------------------------------------------------------------------------------------
@@ -222,7 +244,7 @@ class GMMMaskTransform(Transform):
             if self._models[i] is None:
                 self._models[i] = self._new_model()
                 self._seen[i] = 0
-            mask = self._models[i].apply(frames[i])  # eq. 1-2 (see _background_model)
+            mask = self._models[i].apply(frames[i])  # eq. 1 (see mask_models/)
             self._seen[i] += 1
             if self._seen[i] <= self.warmup_frames and self.warmup_mask != "model":
                 mask = np.full_like(mask, 1 if self.warmup_mask == "foreground" else 0)
@@ -238,14 +260,18 @@ class GMMMaskTransform(Transform):
         """Masks a tensordict outside an env: every row's frame is fed to that row's model, in call order."""
         return self._call(tensordict)
 
+    def _rows_to_reset(self, tensordict: TensorDictBase | None, batch: torch.Size) -> torch.Tensor:
+        # The env's "_reset" entry says which rows restart (a partial reset); without one, all rows do.
+        # (TorchRL's own helper for this, torchrl.envs.transforms.utils._get_reset, is private.)
+        flags = None if tensordict is None else tensordict.get(self.reset_key, None)
+        if flags is None:
+            return torch.ones(batch, dtype=torch.bool)
+        return flags.reshape(*batch, -1).any(-1).cpu()  # "_reset" may carry a trailing [1]
+
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         pixels = self._get_pixels(tensordict_reset)
         batch = pixels.shape[:-3]
-        reset = None if tensordict is None else tensordict.get(self.reset_key, None)
-        if reset is None:  # a full reset
-            rows = torch.ones(batch, dtype=torch.bool)
-        else:  # a partial reset: TorchRL's "_reset" may carry trailing dims of size 1 past the batch
-            rows = reset.reshape(*batch, -1).any(-1).cpu()
+        rows = self._rows_to_reset(tensordict, batch)
         if self.on_reset == "fresh" and self._models:
             for i in rows.reshape(-1).nonzero().flatten().tolist():
                 self._models[i] = None

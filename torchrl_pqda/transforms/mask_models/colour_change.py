@@ -1,0 +1,196 @@
+"""Strong change from a per-pixel background, pooled over colour: ``GMMMaskTransform(method="colour_change")``."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import cv2
+import numpy as np
+
+__all__ = ["ColourChangeModel", "fill_holes", "otsu_threshold"]
+
+
+def otsu_threshold(values: np.ndarray, weights: np.ndarray, bins: int = 64) -> float:
+    """Otsu's threshold of ``values`` in ``[0, 1]`` weighted by ``weights``: the cut maximising between-class variance.
+
+    Returns the upper edge of the last bin of the low class, so ``values > threshold`` is the high class.
+
+    Examples:
+        >>> import numpy as np
+        >>> values = np.array([0.01, 0.02, 0.6, 0.7])
+        >>> t = otsu_threshold(values, np.array([90.0, 5.0, 3.0, 2.0]))
+        >>> bool(0.02 < t < 0.6)
+        True
+    """
+    idx = np.minimum((values * bins).astype(np.int64), bins - 1)
+    hist = np.bincount(idx, weights=weights, minlength=bins)
+    mids = (np.arange(bins) + 0.5) / bins
+    w0 = np.cumsum(hist)
+    total = w0[-1]
+    if total <= 0:
+        return 1.0 / bins
+    m0 = np.cumsum(hist * mids)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        between = (m0[-1] * w0 / total - m0) ** 2 / (w0 * (total - w0))
+    between[~np.isfinite(between)] = 0.0
+    return (int(np.argmax(between)) + 1) / bins
+
+
+def fill_holes(mask: np.ndarray, max_area: int) -> np.ndarray:
+    """Marks foreground the background regions of ``mask`` enclosed by foreground, up to ``max_area`` pixels each.
+
+    A region is enclosed when it does not touch the frame's border (4-connected regions).
+
+    Examples:
+        >>> import numpy as np
+        >>> ring = np.zeros((9, 9), np.uint8)
+        >>> ring[2:7, 2:7] = 1
+        >>> ring[4, 4] = 0  # a one-pixel hole
+        >>> int(fill_holes(ring, max_area=4).sum()), int(fill_holes(ring, max_area=0).sum())
+        (25, 24)
+    """
+    if max_area <= 0:
+        return mask
+    _, labels, stats, _ = cv2.connectedComponentsWithStats(1 - mask, connectivity=4)
+    h, w = mask.shape
+    x, y, bw, bh, area = (stats[:, i] for i in range(5))
+    enclosed = (x > 0) & (y > 0) & (x + bw < w) & (y + bh < h) & (area <= max_area)
+    enclosed[0] = False  # label 0: the mask's own foreground pixels
+    if not enclosed.any():
+        return mask
+    return np.where(enclosed[labels], 1, mask).astype(np.uint8)
+
+
+class ColourChangeModel:
+    """Colours that often differ strongly from their pixel's background are foreground.
+
+    Three parts, all learnt online from one environment's frames (no training, no label, no simulator state):
+
+    1. **A per-pixel background** ``B``: the running mean of the first ``mean_frames`` frames, then an
+       approximate running median (``B += clip(frame - B, -step, step)`` per channel), which a passing object barely
+       moves while a slow change (a light, a tracking camera's sky) is followed. It stands in for MOG2's mixture
+       (eq. 2) with one mode, at a fraction of the cost.
+    2. **Motion-magnitude conditioning**: a pixel *changed* when some channel differs from ``B`` by more than
+       ``change_threshold`` (of 255). The agent differs from the floor and sky by far more than the floor's own
+       checker, a reflection or a sliding grid line does, so those do not count as change.
+    3. **Colour statistics learnt across episodes**: for each colour bin (chromaticity ``r/(r+g+b)``,
+       ``b/(r+g+b)`` in 32x32 bins, times ``levels`` brightness levels of ``max(r, g, b)``, so a grey robot
+       and a white table differ) the model counts the pixels seen and the pixels changed, over every frame it
+       was fed, episodes included. The counts are pooled with the neighbouring chromaticity bins (3x3) and a
+       frame in which fewer than ``min_changed`` of the pixels changed is not counted (a still scene says
+       nothing about colours). A colour's *change rate* is changed / seen; a frame's pixels are split by Otsu's
+       threshold on their colours' rates (weighted by how many pixels of the frame have each colour), and the
+       high side is the mask. Enclosed background holes up to ``max_hole`` of the frame are then filled (a
+       hinge cap that never moves, inside a moving part).
+
+    Why across episodes: an object re-placed at each reset but still within an episode (a reach target, a box)
+    differs from the background learnt in earlier episodes, so its colour gains change counts episode after
+    episode, while the colours of the table and floor keep near-zero rates. This is our design: the paper uses
+    per-pixel MOG2 (eq. 1-2, ``method="mog2"``). Mask quality and cost per setting are in ``results/masks/``.
+
+    Args:
+        change_threshold: per-channel difference from the background (0-255) above which a pixel changed.
+        levels: brightness levels per chromaticity bin.
+        step: approximate-median step of the background per frame (0-255 per channel).
+        mean_frames: frames the background is the running mean of before the median updates start.
+        min_changed: share of a frame's pixels that must have changed for the frame to update the counts.
+        max_hole: largest enclosed hole filled, as a share of the frame's pixels.
+
+    Examples:
+        >>> import numpy as np
+        >>> model = ColourChangeModel()
+        >>> frame = np.zeros((32, 32, 3), np.uint8)
+        >>> frame[..., 2] = 120  # a blue background
+        >>> for t in range(30):  # an orange square sliding right
+        ...     f = frame.copy()
+        ...     f[10:18, t % 24 : t % 24 + 8] = (230, 150, 60)
+        ...     mask = model.apply(f)
+        >>> int(mask.sum()), int(mask[10:18, 5:13].sum())  # 29 % 24 = 5: the square, and only it
+        (64, 64)
+    """
+
+    _CHROMA = 32  # chromaticity bins per axis
+    _SCALE = 1.5  # chromaticity in [0, 2/3) fills the bins; more saturated colours share the last bin
+    _LUTS: ClassVar[dict[int, np.ndarray]] = {}  # levels -> colour bin of every 6-bit-per-channel colour, built once
+
+    def __init__(
+        self,
+        change_threshold: float = 50.0,
+        levels: int = 2,
+        step: float = 2.0,
+        mean_frames: int = 20,
+        min_changed: float = 0.003,
+        max_hole: float = 0.006,
+    ):
+        if not 0 < change_threshold < 255:
+            raise ValueError(f"change_threshold must be in (0, 255), got {change_threshold}.")
+        if levels < 1:
+            raise ValueError(f"levels must be >= 1, got {levels}.")
+        if step <= 0:
+            raise ValueError(f"step must be > 0, got {step}.")
+        if mean_frames < 0:
+            raise ValueError(f"mean_frames must be >= 0, got {mean_frames}.")
+        if not 0 <= min_changed < 1 or not 0 <= max_hole < 1:
+            raise ValueError(f"min_changed and max_hole are shares in [0, 1), got {min_changed} and {max_hole}.")
+        self.change_threshold, self.levels, self.step, self.mean_frames = change_threshold, levels, step, mean_frames
+        self.min_changed, self.max_hole = min_changed, max_hole
+        self._lut = self._colour_lut(levels)
+        n = self._CHROMA * self._CHROMA * levels
+        self._seen = np.zeros(n, np.float32)  # pixels of each colour bin seen (in counted frames)
+        self._changed = np.zeros(n, np.float32)  # of which had changed from their pixel's background
+        self._background: np.ndarray | None = None  # [H, W, 3] float32
+        self._frames = 0
+
+    @classmethod
+    def _colour_lut(cls, levels: int) -> np.ndarray:
+        if levels not in cls._LUTS:
+            q = np.arange(64, dtype=np.float32) * 4 + 2  # centre of each 6-bit channel value
+            # index order of _bins: red in bits 0-5, green 6-11, blue 12-17
+            blue, green, red = np.meshgrid(q, q, q, indexing="ij")
+            rgb = np.stack([red, green, blue], -1) + 1.0
+            scale = cls._CHROMA * cls._SCALE / rgb.sum(-1)
+            r = np.minimum((rgb[..., 0] * scale).astype(np.int32), cls._CHROMA - 1)
+            b = np.minimum((rgb[..., 2] * scale).astype(np.int32), cls._CHROMA - 1)
+            level = np.minimum((rgb.max(-1) / 256.0 * levels).astype(np.int32), levels - 1)
+            # bin index (r, b, level), level fastest: the counts reshape to a [32, 32, levels] image
+            cls._LUTS[levels] = ((r * cls._CHROMA + b) * levels + level).astype(np.int16).ravel()
+        return cls._LUTS[levels]
+
+    def _bins(self, frame: np.ndarray) -> np.ndarray:
+        # One uint32 per pixel (R | G << 8 | B << 16: the bytes read little-endian), then 6 bits of each channel: cheaper than
+        # three shifts of three channel views.
+        v = cv2.cvtColor(frame, cv2.COLOR_RGB2RGBA).view("<u4")[..., 0]
+        return self._lut[((v >> 2) & 0x3F) | ((v >> 4) & 0xFC0) | ((v >> 6) & 0x3F000)]
+
+    def _update_background(self, f: np.ndarray) -> None:
+        self._frames += 1
+        if self._frames <= self.mean_frames:
+            self._background += (f - self._background) / self._frames
+        else:
+            self._background += np.clip(f - self._background, -self.step, self.step)
+
+    def _rates(self) -> np.ndarray:
+        side = (self._CHROMA, self._CHROMA, self.levels)
+        box = {"ksize": (3, 3), "borderType": cv2.BORDER_CONSTANT}
+        seen = cv2.blur(self._seen.reshape(side), **box).ravel()
+        changed = cv2.blur(self._changed.reshape(side), **box).ravel()
+        return changed / np.maximum(seen, 1e-6)
+
+    def apply(self, frame: np.ndarray) -> np.ndarray:
+        """Feeds one ``[H, W, 3]`` uint8 frame to the model and returns its ``[H, W]`` uint8 {0, 1} mask."""
+        if frame.ndim != 3 or frame.shape[-1] != 3:
+            raise ValueError(f"ColourChangeModel needs [H, W, 3] RGB frames, got shape {frame.shape}.")
+        f = frame.astype(np.float32)
+        if self._background is None:
+            self._background = f.copy()
+        diff = cv2.absdiff(f, self._background)
+        changed = np.maximum(np.maximum(diff[..., 0], diff[..., 1]), diff[..., 2]) > self.change_threshold
+        self._update_background(f)
+        bins = self._bins(frame)
+        here = np.bincount(bins.ravel(), minlength=self._seen.size).astype(np.float32)
+        if changed.sum() >= self.min_changed * changed.size:
+            self._seen += here
+            self._changed += np.bincount(bins[changed], minlength=self._seen.size)
+        rate = self._rates()
+        mask = (rate > otsu_threshold(rate, here)).astype(np.uint8)[bins]
+        return fill_holes(mask, int(self.max_hole * mask.size))
