@@ -58,13 +58,15 @@ collect:
 
 mask:
   kind: ${algo.mask}        # none, or a key of mask.kinds: the mask computed at collection and stored in the buffer
-  method: colour            # GMMMaskTransform method: colour (default) or mog2 (the paper's MOG2); results/masks/quality.md
+  method: colour_change     # GMMMaskTransform method: colour_change (default), colour, or mog2 (the paper's MOG2); results/masks/
   kinds:                    # collection-time mask transforms (hydra _target_), one instance built per env worker
-    gmm:                    # online Gaussian-mixture foreground mask (eq. 1-2)
+    gmm:                    # online foreground mask of mask.method (mog2: the paper's Gaussian mixture, eq. 1-2)
       _target_: torchrl_pqda.transforms.GMMMaskTransform
       method: ${mask.method}  # see mask.method
     gt:                     # ground truth from MuJoCo's segmentation render (the GT-Mask ablation, Table 5)
       _target_: torchrl_pqda.transforms.GTMaskTransform
+  report_every: 5           # every N evals: mask/iou, mask/fraction, a mask/examples image (a rollout with the ground truth; 0: off)
+  report_steps: 200         # agent steps of that rollout (its mask model starts fresh); every eval logs mask/fraction_collected
 
 augment:
   shift: ${algo.shift}      # DrQ random shift (pad 4) of pixels (+mask) and next pixels at sampling

@@ -9,6 +9,7 @@ checkpoint of the same frame, so a failing evaluation loses nothing).
 
 from __future__ import annotations
 
+import functools
 import time
 from pathlib import Path
 
@@ -25,6 +26,7 @@ from torchrl_pqda.divergence import FiniteActions, check_policy, check_update
 from torchrl_pqda.eval_sources import EvalSources, check_disjoint, training_frames
 from torchrl_pqda.evaluation import evaluate, mode_env_factory, summarise
 from torchrl_pqda.factories import make_agent, make_buffer, make_prefetcher, make_train_env, resolve_device
+from torchrl_pqda.mask_quality import MaskMonitor
 from torchrl_pqda.run_logs import truncate_csv_logs
 from torchrl_pqda.training import make_logger, metrics_mean, record_video
 
@@ -72,6 +74,8 @@ def main(cfg: DictConfig) -> None:
         truncate_csv_logs(run_dir, counters["frames"], counters["evaluated"])  # what a killed run logged after
     logger = make_logger(cfg.logger.backend, run_dir, cfg.logger.project, plain_cfg)
     repeat, total = cfg.env.action_repeat, cfg.collect.frames
+    report_env = functools.partial(make_train_env, cfg, seed=cfg.seed + cfg.eval.seed_offset)
+    masks = MaskMonitor(report_env if cfg.mask.kind != "none" else None, cfg.mask.report_every, cfg.mask.report_steps)
 
     def evaluate_if_due() -> None:  # a period boundary passed since the last evaluation, or the budget's end
         frames, every, done = counters["frames"], cfg.eval.every_frames, counters["evaluated"]
@@ -79,6 +83,7 @@ def main(cfg: DictConfig) -> None:
             counters["last_eval"] = evaluate_agent(cfg, agent, make_eval_env, logger, frames, run_dir)
             counters["evaluated"] = frames
             record_evaluation(run_dir, frames)
+            masks.evaluated(logger, agent.policy, frames)  # mask/fraction_collected, a mask report every N
 
     evaluate_if_due()  # an evaluation a killed run had not finished
     steps_left = max(total - counters["frames"], 0) // repeat
@@ -93,6 +98,7 @@ def main(cfg: DictConfig) -> None:
     next_ckpt = (counters["frames"] // cfg.checkpoint.every_frames + 1) * cfg.checkpoint.every_frames
     for batch in collector:
         batches.extend(select_stored(batch).cpu())
+        masks.collected(batch)
         counters["frames"] += batch.numel() * repeat
         for ep_return in batch["next", "episode_reward"][batch["next", "done"]].tolist():
             logger.log_scalar("train/episode_return", ep_return, step=counters["frames"])
