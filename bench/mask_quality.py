@@ -1,63 +1,86 @@
-"""Mask quality: mean IoU of each GMMMaskTransform mode against MuJoCo's segmentation, and ms per frame.
+"""Mask quality: IoU of each GMMMaskTransform method against MuJoCo's segmentation, over seeds, and its cost.
 
-Random policy, standard rendering, 84x84, DMControl-GB action repeats. Each task's frames are collected once
-(with the ground truth from GTMaskTransform) and then fed, in order, to one GMMMaskTransform per mode, as
-one env's stream: the model is kept across episodes (``on_reset="keep"``, the default). The first
-``--skip`` frames of the stream (the models' warm-up) are left out of the IoU. IoU is pooled over frames
-(sum of intersections / sum of unions). ms/frame is the mask computation alone, per 84x84 frame.
+Settings (``--settings``):
 
-    .venv/bin/python bench/mask_quality.py            # writes results/masks/quality.{md,json} and grid.png
+* ``dmcgb``: the five DMC tasks at DMControl-GB's action repeat (cartpole 8, finger 2, others 4);
+* ``ar1``: the same tasks at one physics step per frame (``action_repeat=1``: little motion between frames);
+* ``robot``: robot-reach and robot-peg_in_box (their own 20 substeps per action), whose target and box are
+  re-placed at each reset and still within an episode.
+
+For each setting, task and seed, one env (``make_env``, standard rendering, 84x84, uniform random actions seeded
+by the seed) plays ``--episodes`` episodes of up to ``--steps`` agent steps (``--robot-episodes`` full 50-step
+episodes on the robot tasks), resetting between them; ``GTMaskTransform`` writes the ground truth. Every method
+then sees that one stream in order, as one env's ``GMMMaskTransform`` (``warmup_frames=0``, the model kept across
+episodes: what ``on_reset="keep"`` does inside the env). The first ``--skip`` frames of the stream are not scored.
+IoU is pooled over frames (sum of intersections / sum of unions), per seed and per episode; tables give the mean
+and the worst over seeds.
+
+Cost: for each frame the methods run in turn (round robin), each call timed; ms/frame is the transform call
+(what a user pays), given with its ratio to ``mog2`` (OpenCV's MOG2, the paper's mask) from the same run. The
+machine is shared: absolute times are noise, the ratios less so; the load average is written with them.
+
+    python bench/mask_quality.py --threads 1     # writes results/masks/quality.{md,json} and grid.png
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import os
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
+from _timing import env_prefix, write_results  # bench/_timing.py, beside this script
 from tensordict import TensorDict
 
-from torchrl_pqda.envs.dmc import make_env, pixel_physics
-from torchrl_pqda.transforms.gmm_mask import GMMMaskTransform
-from torchrl_pqda.transforms.gt_mask import GTMaskTransform, segmentation_mask
+from torchrl_pqda.envs import make_env, pixel_physics
+from torchrl_pqda.transforms import GMMMaskTransform, GTMaskTransform
+from torchrl_pqda.transforms.gt_mask import segmentation_mask
 
-# the five DMControl tasks of the IoU goal, then the robot tasks (robot + peg + box are foreground)
-TASKS = ["cartpole-swingup", "finger-spin", "walker-stand", "walker-walk", "cheetah-run", "robot-reach",
-         "robot-peg_in_box"]
-MODES = ["colour", "mog2"]
+DMC = ["cartpole-swingup", "finger-spin", "walker-stand", "walker-walk", "cheetah-run"]
+ROBOT = ["robot-reach", "robot-peg_in_box"]
+SETTINGS = {  # name -> (tasks, action_repeat (None: the task's DMControl-GB value), what it is)
+    "dmcgb": (DMC, None, "DMControl-GB's action repeat"),
+    "ar1": (DMC, 1, "one physics step per frame"),
+    "robot": (ROBOT, None, "robot tasks, objects re-placed at each reset"),
+}
+METHODS = ["colour_change", "colour", "mog2"]
+BASELINE = "mog2"
 
 
-def collect(task: str, episodes: int, steps: int, seed: int) -> tuple[torch.Tensor, torch.Tensor, float]:
-    """Frames ``[N, 3, 84, 84]`` and GT masks ``[N, 84, 84]`` of ``episodes`` random-policy episodes."""
-    frames, gts = [], []
+def collect(task: str, seed: int, episodes: int, steps: int, action_repeat: int | None):
+    """Frames ``[N, 3, 84, 84]``, GT masks ``[N, 84, 84]`` and episode index ``[N]`` of one env's stream."""
+    env = make_env(task, seed=seed, frame_stack=1, action_repeat=action_repeat, mask=GTMaskTransform())
+    torch.manual_seed(seed)  # the random action sequence
+    frames, gts, episode = [], [], []
     for ep in range(episodes):
-        env = make_env(task, seed=seed + ep, frame_stack=1, mask=GTMaskTransform())
-        torch.manual_seed(seed + ep)
-        td = env.rollout(steps, break_when_any_done=False)
+        td = env.rollout(steps)  # resets first, stops at the episode's end
         frames.append(torch.cat([td["pixels"][:1], td["next", "pixels"]]))
         gts.append(torch.cat([td["mask"][:1], td["next", "mask"]])[:, 0])
-    physics = pixel_physics(env)
+        episode.append(torch.full((len(frames[-1]),), ep))
     t0 = time.perf_counter()
-    for _ in range(20):
-        segmentation_mask(physics, 84, 84, 0)
-    gt_ms = (time.perf_counter() - t0) / 20 * 1e3
+    for _ in range(10):
+        segmentation_mask(pixel_physics(env), 84, 84, 0)
+    seg_ms = (time.perf_counter() - t0) / 10 * 1e3
     env.close()
-    return torch.cat(frames), torch.cat(gts), gt_ms
+    return torch.cat(frames), torch.cat(gts), torch.cat(episode), seg_ms
 
 
-def run_mode(mode: str, frames: torch.Tensor) -> tuple[torch.Tensor, float]:
-    t = GMMMaskTransform(method=mode, warmup_frames=0)
-    masks, elapsed = [], 0.0
-    for f in frames:
-        td = TensorDict(pixels=f, batch_size=[])
-        t0 = time.perf_counter()
-        masks.append(t(td)["mask"][0])
-        elapsed += time.perf_counter() - t0
-    return torch.stack(masks), elapsed / len(frames) * 1e3
+def run_methods(frames: torch.Tensor, methods: list[str]) -> tuple[dict[str, torch.Tensor], dict[str, float]]:
+    """Each method's masks of the stream, and its seconds in total, the methods called in turn on each frame."""
+    transforms = {m: GMMMaskTransform(method=m, warmup_frames=0) for m in methods}
+    masks = {m: [] for m in methods}
+    seconds = dict.fromkeys(methods, 0.0)
+    for frame in frames:
+        for m, t in transforms.items():
+            td = TensorDict(pixels=frame, batch_size=[])
+            t0 = time.perf_counter()
+            out = t(td)["mask"][0]
+            seconds[m] += time.perf_counter() - t0
+            masks[m].append(out)
+    return {m: torch.stack(v) for m, v in masks.items()}, seconds
 
 
 def iou(pred: torch.Tensor, gt: torch.Tensor) -> float:
@@ -65,71 +88,148 @@ def iou(pred: torch.Tensor, gt: torch.Tensor) -> float:
     return (p & g).sum().item() / max((p | g).sum().item(), 1)
 
 
-def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--episodes", type=int, default=3)
-    ap.add_argument("--steps", type=int, default=150, help="agent steps per episode (cartpole ends at 125)")
-    ap.add_argument("--skip", type=int, default=10, help="warm-up frames left out of the IoU")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--out", type=Path, default=Path("results/masks"))
-    ap.add_argument("--tasks", default=",".join(TASKS), help="comma-separated tasks")
-    args = ap.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
+def score(pred: torch.Tensor, gt: torch.Tensor, episode: torch.Tensor, skip: int) -> tuple[float, list[float]]:
+    """Pooled IoU over the scored frames, and per episode."""
+    scored = torch.arange(len(gt)) >= skip
+    per = [iou(pred[scored & (episode == e)], gt[scored & (episode == e)]) for e in range(int(episode.max()) + 1)]
+    return iou(pred[scored], gt[scored]), per
+
+
+def summary(values: list[float]) -> dict[str, float]:
+    return {"mean": round(float(np.mean(values)), 3), "worst": round(float(np.min(values)), 3)}
+
+
+def draw_grid(shows: list, methods: list[str], path: Path) -> None:
+    """Frames, each method's mask and the ground truth at four moments of one stream per setting and task."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    results: dict = {}
-    show = []
-    for i, task in enumerate(args.tasks.split(",")):
-        frames, gts, gt_ms = collect(task, args.episodes, args.steps, args.seed + 100 * i)
-        row = {"frames": len(frames), "gt_ms": round(gt_ms, 3)}
-        masks = {}
-        for mode in MODES:
-            m, ms = run_mode(mode, frames)
-            masks[mode] = m
-            row[mode] = {"iou": round(iou(m[args.skip :], gts[args.skip :]), 3), "ms": round(ms, 3)}
-        results[task] = row
-        print(task, row, flush=True)
-        idx = np.linspace(args.skip, len(frames) - 1, 4).astype(int)
-        show.append((task, frames[idx], {k: v[idx] for k, v in masks.items()}, gts[idx]))
-
-    cmd = "python bench/mask_quality.py " + " ".join(sys.argv[1:] if argv is None else argv)
-    meta = {
-        "command": cmd.strip(), "episodes": args.episodes, "steps_per_episode": args.steps,
-        "warmup_frames_skipped": args.skip, "policy": "uniform random", "render_quality": "standard",
-        "image_size": 84, "torch_threads": torch.get_num_threads(),
-    }
-    (args.out / "quality.json").write_text(json.dumps({"meta": meta, "results": results}, indent=2) + "\n")
-    lines = [
-        f"`{meta['command']}`", "",
-        (f"Random policy, standard rendering, 84x84, {args.episodes} episodes x up to {args.steps} agent steps per "
-        f"task, one model per task kept across episodes; the first {args.skip} frames (warm-up) are not scored. "
-        "IoU pooled over frames against MuJoCo's segmentation (GTMaskTransform). ms = mask computation per "
-        "frame on this machine (2 shared CPU cores); GT ms = one segmentation render."), "",
-        "| task | frames | colour IoU | colour ms | mog2 IoU | mog2 ms | GT ms |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for task, r in results.items():
-        lines.append(
-            f"| {task} | {r['frames']} | {r['colour']['iou']:.3f} | {r['colour']['ms']:.2f} | "
-            f"{r['mog2']['iou']:.3f} | {r['mog2']['ms']:.2f} | {r['gt_ms']:.2f} |"
-        )
-    (args.out / "quality.md").write_text("\n".join(lines) + "\n")
-
-    fig, axes = plt.subplots(4 * len(show), 4, figsize=(6, 6 * len(show)))
-    for r, (task, fr, ms, gt) in enumerate(show):
-        for c in range(4):
-            panels = [fr[c].permute(1, 2, 0).numpy(), ms["colour"][c].numpy(), ms["mog2"][c].numpy(), gt[c].numpy()]
-            for k, (img, name) in enumerate(zip(panels, ["frame", "colour", "mog2", "GT"])):
-                ax = axes[4 * r + k, c]
+    names = ["frame", *methods, "GT"]
+    fig, axes = plt.subplots(len(names) * len(shows), 4, figsize=(6, 1.5 * len(names) * len(shows)), squeeze=False)
+    for r, (label, frames, masks, gts) in enumerate(shows):
+        for c in range(frames.shape[0]):
+            panels = [frames[c].permute(1, 2, 0).numpy(), *(masks[m][c].numpy() for m in methods), gts[c].numpy()]
+            for k, (img, name) in enumerate(zip(panels, names)):
+                ax = axes[len(names) * r + k, c]
                 ax.imshow(img, cmap=None if k == 0 else "gray", vmin=0, vmax=None if k == 0 else 1)
                 ax.set_xticks([]), ax.set_yticks([])
                 if c == 0:
-                    ax.set_ylabel(f"{task}\n{name}" if k == 0 else name, fontsize=7)
+                    ax.set_ylabel(f"{label}\n{name}" if k == 0 else name, fontsize=6)
     fig.tight_layout()
-    fig.savefig(args.out / "grid.png", dpi=80)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--settings", default=",".join(SETTINGS), help=f"comma-separated, of {list(SETTINGS)}")
+    ap.add_argument("--tasks", default=None, help="comma-separated subset of each setting's tasks")
+    ap.add_argument("--methods", default=",".join(METHODS), help=f"comma-separated, of {METHODS}")
+    ap.add_argument("--seeds", type=int, default=3, help="seeds (action sequences and initial states) per task")
+    ap.add_argument("--episodes", type=int, default=3, help="episodes per seed (DMC settings)")
+    ap.add_argument("--steps", type=int, default=100, help="agent steps per episode at most (DMC settings)")
+    ap.add_argument("--robot-episodes", type=int, default=6, help="episodes per seed (robot: 50 steps each)")
+    ap.add_argument("--skip", type=int, default=10, help="first frames of each stream not scored (warm-up)")
+    ap.add_argument("--threads", type=int, default=1, help="torch and OpenCV threads")
+    ap.add_argument("--out", type=Path, default=Path("results/masks"))
+    args = ap.parse_args(argv)
+    settings = args.settings.split(",")
+    methods = args.methods.split(",")
+    for name, known in (("setting", SETTINGS), ("method", METHODS)):
+        unknown = [v for v in (settings if name == "setting" else methods) if v not in known]
+        if unknown:
+            raise SystemExit(f"unknown {name}(s) {unknown}; known: {list(known)}")
+    if BASELINE not in methods:
+        methods.append(BASELINE)  # the cost ratios need it
+    torch.set_num_threads(args.threads)
+    import cv2
+
+    cv2.setNumThreads(args.threads)
+    only = set(args.tasks.split(",")) if args.tasks else None
+    load_start = os.getloadavg()
+    t_start = time.time()
+
+    results: dict = {}
+    shows = []
+    seconds = dict.fromkeys(methods, 0.0)
+    n_frames = 0
+    for setting in settings:
+        tasks, action_repeat, _ = SETTINGS[setting]
+        episodes, steps = (args.robot_episodes, 50) if setting == "robot" else (args.episodes, args.steps)
+        for i, task in enumerate(t for t in tasks if only is None or t in only):
+            rows = {m: {"iou": [], "per_episode": []} for m in methods}
+            seg_ms = []
+            for s in range(args.seeds):
+                seed = 1000 * s + i  # tasks sharing a model (walker-stand, -walk) get other action sequences
+                frames, gts, episode, ms = collect(task, seed, episodes, steps, action_repeat)
+                masks, secs = run_methods(frames, methods)
+                seg_ms.append(ms)
+                n_frames += len(frames)
+                for m in methods:
+                    seconds[m] += secs[m]
+                    total, per = score(masks[m], gts, episode, args.skip)
+                    rows[m]["iou"].append(round(total, 3))
+                    rows[m]["per_episode"].append([round(v, 3) for v in per])
+                if s == 0:
+                    idx = np.linspace(args.skip, len(frames) - 1, 4).astype(int)
+                    shows.append((f"{task}\n{setting}", frames[idx], {m: masks[m][idx] for m in methods}, gts[idx]))
+            for m in methods:
+                per = np.array(rows[m]["per_episode"])
+                rows[m].update(summary(rows[m]["iou"]))
+                rows[m]["per_episode_mean"] = [round(float(v), 3) for v in per.mean(0)]
+                rows[m]["per_episode_worst"] = [round(float(v), 3) for v in per.min(0)]
+            results.setdefault(setting, {})[task] = {
+                "frames_per_seed": len(frames), "segmentation_render_ms": round(float(np.mean(seg_ms)), 2), **rows,
+            }
+            print(setting, task, {m: (rows[m]["mean"], rows[m]["worst"]) for m in methods}, flush=True)
+
+    ms = {m: seconds[m] / max(n_frames, 1) * 1e3 for m in methods}
+    cost = {m: {"ms_per_frame": round(ms[m], 3), f"ratio_to_{BASELINE}": round(ms[m] / ms[BASELINE], 2)}
+            for m in methods}
+    argv_used = sys.argv[1:] if argv is None else argv
+    meta = {
+        "command": f"{env_prefix()}python bench/mask_quality.py {' '.join(argv_used)}".strip(),
+        "seeds": args.seeds, "episodes": args.episodes, "steps_per_episode": args.steps,
+        "robot_episodes": args.robot_episodes, "warmup_frames_skipped": args.skip, "policy": "uniform random",
+        "render_quality": "standard", "image_size": 84, "threads": args.threads, "frames_masked": n_frames,
+        "load_average_start": [round(v, 2) for v in load_start],
+        "load_average_end": [round(v, 2) for v in os.getloadavg()], "wall_s": round(time.time() - t_start),
+    }
+    lines = [
+        f"`{meta['command']}`", "",
+        (f"Uniform random actions, standard rendering, 84x84, {args.seeds} seeds per task (action sequence and "
+         f"initial state); DMC settings {args.episodes} episodes x up to {args.steps} agent steps, robot "
+         f"{args.robot_episodes} episodes x 50 steps; one model per stream kept across episodes; the first "
+         f"{args.skip} frames of each stream not scored. IoU pooled over frames against MuJoCo's segmentation "
+         "(GTMaskTransform): mean / worst over seeds."), "",
+    ]
+    for setting, by_task in results.items():
+        lines += [f"**{setting}**: {SETTINGS[setting][2]}", "",
+                  "| task | " + " | ".join(f"{m} mean / worst" for m in methods) + " |",
+                  "|---|" + "---|" * len(methods)]
+        for task, r in by_task.items():
+            lines.append(f"| {task} | " + " | ".join(f"{r[m]['mean']:.3f} / {r[m]['worst']:.3f}" for m in methods)
+                         + " |")
+        lines.append("")
+    lines += ["Per episode (drift shows here): IoU of each episode, mean over seeds (worst).", "",
+              "| setting | task | " + " | ".join(methods) + " |", "|---|---|" + "---|" * len(methods)]
+    for setting, by_task in results.items():
+        for task, r in by_task.items():
+            cells = [" ".join(f"{a:.2f} ({b:.2f})" for a, b in zip(r[m]["per_episode_mean"], r[m]["per_episode_worst"]))
+                     for m in methods]
+            lines.append(f"| {setting} | {task} | " + " | ".join(cells) + " |")
+    seg = np.mean([r["segmentation_render_ms"] for by_task in results.values() for r in by_task.values()])
+    lines += ["", (f"Cost per 84x84 frame, the transform call, methods timed in turn on every frame "
+                   f"({n_frames} frames; {args.threads} thread; load average {meta['load_average_start'][0]} at the "
+                   f"start, {meta['load_average_end'][0]} at the end, on 2 shared cores: absolute times are noise, "
+                   f"ratios less so). A segmentation render (GT) took {seg:.2f} ms here."), "",
+              f"| method | ms/frame | x {BASELINE} |", "|---|---:|---:|"]
+    for m in methods:
+        lines.append(f"| {m} | {cost[m]['ms_per_frame']:.3f} | {cost[m][f'ratio_to_{BASELINE}']:.2f} |")
+    write_results(args.out / "quality", {"meta": meta, "cost": cost, "results": results}, lines)
+    draw_grid(shows, methods, args.out / "grid.png")
 
 
 if __name__ == "__main__":

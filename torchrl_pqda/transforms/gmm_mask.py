@@ -1,4 +1,4 @@
-"""Foreground masks from an online Gaussian-mixture background model (PQDA eq. 1-2)."""
+"""Foreground masks at collection from an online background model per env (PQDA eq. 1-2, and our colour methods)."""
 
 from __future__ import annotations
 
@@ -33,8 +33,11 @@ class GMMMaskTransform(Transform):
 
     PQDA (eq. 1-2) runs Zivkovic's MOG2 on every observation at collection: each pixel's background is a
     ``M``-component Gaussian mixture over its last ``T`` values (eq. 2) and a pixel is foreground when the
-    background model finds it unlikely (eq. 1). The mask is computed once per frame and stored with it in the
-    replay buffer; nothing recomputes it at sampling.
+    background model finds it unlikely (eq. 1): ``method="mog2"``. The default, ``"colour_change"``, is our
+    design for the settings where per-pixel MOG2 fails (a tracking camera, one physics step per frame, objects
+    re-placed at each reset): a one-mode per-pixel background, and colour statistics learnt across episodes.
+    The mask is computed once per frame and stored with it in the replay buffer; nothing recomputes it at
+    sampling.
 
     The transform reads uint8 CHW frames ``[*B, C, H, W]`` (``C`` 3 or 1) and writes a uint8 ``{0, 1}`` mask
     ``[*B, 1, H, W]`` (1 = foreground). Put it after the HWC->CHW permute and before ``CatFrames`` (which stacks
