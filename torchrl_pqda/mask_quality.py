@@ -20,8 +20,17 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl_pqda import keys
 from torchrl_pqda.transforms.gt_mask import GTMaskTransform
 
-__all__ = ["REFERENCE_KEY", "MaskMonitor", "log_image", "log_mask_report", "mask_fraction", "mask_image", "mask_iou", "mask_report",
-           "with_reference_mask"]
+__all__ = [
+    "REFERENCE_KEY",
+    "MaskMonitor",
+    "log_image",
+    "log_mask_report",
+    "mask_fraction",
+    "mask_image",
+    "mask_iou",
+    "mask_report",
+    "with_reference_mask",
+]
 
 #: where :func:`make_report_env` writes the ground-truth mask of the newest frame.
 REFERENCE_KEY: str = "mask_reference"
@@ -136,8 +145,15 @@ def with_reference_mask(env: EnvBase) -> TransformedEnv:
 
 
 @torch.no_grad()
-def mask_report(env: EnvBase, policy, steps: int, skip: int = 10, mask_key: NestedKey = keys.MASK,
-                reference_key: NestedKey | None = REFERENCE_KEY, count: int = 4) -> tuple[dict[str, float], torch.Tensor]:
+def mask_report(
+    env: EnvBase,
+    policy,
+    steps: int,
+    skip: int = 10,
+    mask_key: NestedKey = keys.MASK,
+    reference_key: NestedKey | None = REFERENCE_KEY,
+    count: int = 4,
+) -> tuple[dict[str, float], torch.Tensor]:
     """Roll ``policy`` out (sampling actions, as in collection) and measure the masks the env writes.
 
     The env's mask model starts fresh with it, as a new env's would: the report says how the method does on the

@@ -157,8 +157,8 @@ class ColourChangeModel:
         return cls._LUTS[levels]
 
     def _bins(self, frame: np.ndarray) -> np.ndarray:
-        # One uint32 per pixel (R | G << 8 | B << 16: the bytes read little-endian), then 6 bits of each channel: cheaper than
-        # three shifts of three channel views.
+        # One uint32 per pixel (R | G << 8 | B << 16: the bytes read little-endian), then 6 bits of each channel:
+        # cheaper than three shifts of three channel views.
         v = cv2.cvtColor(frame, cv2.COLOR_RGB2RGBA).view("<u4")[..., 0]
         return self._lut[((v >> 2) & 0x3F) | ((v >> 4) & 0xFC0) | ((v >> 6) & 0x3F000)]
 
