@@ -42,6 +42,12 @@ agent:
   compile: false            # torch.compile the encoder: a 1.5 min first update here, then no faster
   aug_view: ${oc.select:algo.aug_view,pixels_aug}  # frames the consistency term reads: pixels_aug (sampling) or pixels_masked (SGQN, in the update)
   batch_size: ${oc.select:algo.sac_batch_size,null}  # rows of each batch the SAC loss uses (null: all; SODA: budget.batch_size of its 256)
+  # DMControl-GB's SAC details (its src/algorithms/): its value is the default but for next_action; the other value
+  # of each is SAC-AE/DrQ's, and this recipe's before issue 11 (README: SAC details)
+  init: dmcgb               # weights: dmcgb (orthogonal Linear, delta-orthogonal conv, zero bias) | torch (PyTorch's defaults)
+  log_std_bounds: [-10, 2]  # the actor's log-std squashed by tanh into this range | null: TorchRL's biased softplus scale
+  pixel_offset: 0.0         # encoder input = pixels / 255 + offset (DrQ/SAC-AE: -0.5)
+  last_conv_relu: false     # a ReLU after the last conv (DrQ/SAC-AE: true)
 
 buffer:
   capacity: ${budget.buffer_capacity}  # transitions kept (capped at the run's); each frame stored once: 28 kB with masks at 84x84

@@ -1,5 +1,6 @@
 """Agent regression: two updates of a seeded pixel SAC agent give the metrics and weights recorded at commit
-eebd2c7 (before the agent moved out of ``modules/``), so the move changed no behaviour."""
+eebd2c7 (before the agent moved out of ``modules/``), so the move changed no behaviour; with the SAC details of
+that time (``LEGACY_CONFIG``; DMControl-GB's are the defaults since issue 11), which stay reachable by config."""
 
 import pytest
 import torch
@@ -7,6 +8,7 @@ from tensordict import TensorDict
 from torchrl.data import Bounded
 
 from torchrl_pqda.agents import PixelSAC, SACConfig
+from torchrl_pqda.agents.pixel_sac import LEGACY_CONFIG
 
 SPEC = Bounded(-1, 1, shape=(2,))
 
@@ -46,7 +48,8 @@ def fake_batch(n=8, seed=0):
 def test_two_updates_match_the_recorded_agent(consistency):
     torch.manual_seed(3)
     views = {"pixels": "feature", "pixels_aug": "feature_aug"}
-    agent = PixelSAC(SPEC, 9, 84, SACConfig(hidden_dim=32, encoder_layers=2, consistency=consistency, views=views))
+    agent = PixelSAC(SPEC, 9, 84, SACConfig(hidden_dim=32, encoder_layers=2, consistency=consistency, views=views,
+                                             **LEGACY_CONFIG))
     metrics = [agent.update(fake_batch(seed=s)) for s in (0, 1)]
     expected_metrics, expected_checksum = RECORDED[consistency]
     for got, expected in zip(metrics, expected_metrics):

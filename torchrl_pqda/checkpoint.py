@@ -25,7 +25,7 @@ import torch
 from tensordict.nn import TensorDictModule
 from torchrl.data import Bounded
 
-from torchrl_pqda.agents.pixel_sac import PixelSAC, SACConfig
+from torchrl_pqda.agents.pixel_sac import LEGACY_CONFIG, PixelSAC, SACConfig
 from torchrl_pqda.data.prefetch import sampling_generators
 from torchrl_pqda.precision import Precision
 
@@ -137,7 +137,8 @@ def load_agent(
         spec_from_bounds(ckpt["action_low"], ckpt["action_high"]),
         in_channels=ckpt["in_channels"],
         image_size=ckpt["image_size"],
-        config=SACConfig(**{**ckpt["sac_config"], **({"precision": precision} if precision else {})}),
+        # fields the checkpoint lacks (it predates them): what it was trained with
+        config=SACConfig(**{**LEGACY_CONFIG, **ckpt["sac_config"], **({"precision": precision} if precision else {})}),
     )
     agent = compose_method(agent, ckpt["cfg"]).to(device)  # the method's views and terms (SODA, SGQN), if any
     load_agent_state(agent, ckpt["agent"])

@@ -48,10 +48,11 @@ from torchrl_pqda.agents.auxiliary import AuxiliaryLoss
 from torchrl_pqda.keys import PIXELS, VIEWS
 from torchrl_pqda.modules.encoder import PixelEncoder
 from torchrl_pqda.modules.heads import make_actor, make_qvalue
+from torchrl_pqda.modules.weight_init import dmcgb_init_
 from torchrl_pqda.objectives.paqc import Consistency, PAQCLoss
 from torchrl_pqda.precision import Precision
 
-__all__ = ["PixelSAC", "SACConfig"]
+__all__ = ["LEGACY_CONFIG", "PixelSAC", "SACConfig"]
 
 #: the loss entries that train the actor and the temperature; every other ``loss_*`` entry trains the critic
 ACTOR_TERMS = ("loss_actor", "loss_alpha")
@@ -84,6 +85,15 @@ class SACConfig:
     channels_last: bool = False  # NHWC conv layout (faster on CPU: results/bench/update_speed.md)
     compile: bool = False  # torch.compile the encoder and its target (slow first update; no gain measured on CPU)
     batch_size: int | None = None  # rows of each batch the SAC loss uses (None: all); auxiliaries see every row
+    # DMControl-GB's SAC details (src/algorithms/modules.py); the other value of each is the SAC-AE/DrQ one
+    init: Literal["dmcgb", "torch"] = "dmcgb"  # dmcgb: orthogonal Linear, delta-orthogonal conv, zero bias
+    log_std_bounds: tuple[float, float] | None = (-10.0, 2.0)  # tanh-squashed log-std; None: softplus scale
+    pixel_offset: float = 0.0  # encoder input: pixels / 255 + offset (DMC-GB 0; DrQ -0.5)
+    last_conv_relu: bool = False  # a ReLU after the last conv (DrQ / SAC-AE); DMC-GB's trunk ends with the conv
+
+
+#: what checkpoints saved before these fields existed were trained with (issue 11 made DMC-GB's the defaults)
+LEGACY_CONFIG = {"init": "torch", "log_std_bounds": None, "pixel_offset": -0.5, "last_conv_relu": True}
 
 
 def _merge(out: TensorDictBase, terms: TensorDictBase, name: str) -> None:
@@ -132,15 +142,23 @@ class PixelSAC(nn.Module):
             raise ValueError(f"config.views must map the clean {PIXELS!r} key to a feature key, got {config.views}.")
         self.views: dict[NestedKey, NestedKey] = dict(config.views)
         clean_feature = self.views[PIXELS]
+        if config.init not in ("dmcgb", "torch"):
+            raise ValueError(f"config.init must be 'dmcgb' or 'torch', got {config.init!r}.")
         encoder = PixelEncoder(in_channels, image_size, config.encoder_layers, config.num_filters, config.feature_dim,
-                               precision=config.precision, channels_last=config.channels_last)
+                               precision=config.precision, channels_last=config.channels_last,
+                               pixel_offset=config.pixel_offset, last_relu=config.last_conv_relu)
+        bounds = None if config.log_std_bounds is None else tuple(config.log_std_bounds)
+        self.actor = make_actor(action_spec, config.feature_dim, config.hidden_dim, clean_feature,
+                                log_std_bounds=bounds)
+        self.qvalue = make_qvalue(action_spec, config.feature_dim, config.hidden_dim, clean_feature)
+        if config.init == "dmcgb":
+            dmcgb_init_(encoder)
+            dmcgb_init_(self.actor)
         self.encoder = TensorDictModule(encoder, in_keys=[PIXELS], out_keys=[clean_feature])
         self.target_encoder = copy.deepcopy(self.encoder).requires_grad_(False)
         if config.compile:
             self.encoder.module.compile()
             self.target_encoder.module.compile()
-        self.actor = make_actor(action_spec, config.feature_dim, config.hidden_dim, clean_feature)
-        self.qvalue = make_qvalue(action_spec, config.feature_dim, config.hidden_dim, clean_feature)
         self.loss = PAQCLoss(
             self.actor,
             self.qvalue,
@@ -159,6 +177,11 @@ class PixelSAC(nn.Module):
         self.loss.make_value_estimator(gamma=config.gamma)
         _ = self.loss.target_entropy  # SACLoss registers this buffer lazily: make state dicts match now
         self.target_qvalue_updater = SoftUpdate(self.loss, tau=config.critic_tau)
+        if config.init == "dmcgb":  # SACLoss re-draws its Q copies (uniform within each weight's range): init each
+            for copy_params in self.loss.qvalue_network_params.unbind(0):
+                with copy_params.to_module(self.qvalue):
+                    dmcgb_init_(self.qvalue)
+            self.loss.target_qvalue_network_params.data.update_(self.loss.qvalue_network_params.data)  # targets = online
         # What the collector and the evaluator run: online encoder then actor, on raw uint8 pixels.
         self.policy = TensorDictSequential(self.encoder, self.actor)
 

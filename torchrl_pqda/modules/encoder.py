@@ -5,14 +5,16 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from torchrl_pqda.modules.heads import projection
 from torchrl_pqda.precision import PRECISIONS, Precision, autocast, resolve_precision
 
 
 class PixelEncoder(nn.Module):
     """Conv encoder: 3x3 convs with 32 filters (first stride 2, then stride 1) -> linear -> LayerNorm -> tanh.
 
-    The input is the uint8 frame stack straight from the replay buffer; the scaling to ``[-0.5, 0.5]`` happens
-    here (DrQ's convention), so stored and sampled frames stay uint8.
+    The input is the uint8 frame stack straight from the replay buffer, scaled here to ``pixels / 255 +
+    pixel_offset`` (DrQ's ``[-0.5, 0.5]`` by default; DMControl-GB's ``[0, 1]`` with ``pixel_offset=0``), so stored
+    and sampled frames stay uint8.
 
     With ``precision="bf16"`` (or ``"auto"`` on hardware with native bf16) the convs and the projection compute
     in bf16 (:func:`~torchrl_pqda.precision.autocast`, fp32 weights) and the features return to fp32 before the
@@ -29,6 +31,8 @@ class PixelEncoder(nn.Module):
         feature_dim: size of the output feature.
         precision: compute precision of the convs and the projection: ``"fp32"``, ``"bf16"`` or ``"auto"``.
         channels_last: run the convs on NHWC frames.
+        pixel_offset: added to ``pixels / 255`` (``-0.5``: DrQ / SAC-AE; ``0``: DMControl-GB).
+        last_relu: a ReLU after the last conv (DrQ / SAC-AE); DMControl-GB's trunk ends with the conv.
 
     Examples:
         >>> import torch
@@ -49,6 +53,8 @@ class PixelEncoder(nn.Module):
         feature_dim: int = 50,
         precision: Precision = "fp32",
         channels_last: bool = False,
+        pixel_offset: float = -0.5,
+        last_relu: bool = True,
     ) -> None:
         super().__init__()
         if num_layers < 1:
@@ -59,10 +65,9 @@ class PixelEncoder(nn.Module):
         layers: list[nn.Module] = [nn.Conv2d(in_channels, num_filters, 3, stride=2), nn.ReLU()]
         for _ in range(num_layers - 1):
             layers += [nn.Conv2d(num_filters, num_filters, 3, stride=1), nn.ReLU()]
-        self.convs = nn.Sequential(*layers, nn.Flatten())
-        self.head = nn.Sequential(
-            nn.Linear(num_filters * out_size * out_size, feature_dim), nn.LayerNorm(feature_dim), nn.Tanh()
-        )
+        self.convs = nn.Sequential(*(layers if last_relu else layers[:-1]), nn.Flatten())
+        self.head = projection(num_filters * out_size * out_size, feature_dim)
+        self.pixel_offset = float(pixel_offset)
         self.in_channels = in_channels
         self.image_size = image_size
         self.feature_dim = feature_dim
@@ -94,7 +99,8 @@ class PixelEncoder(nn.Module):
         return self._dtypes[device]
 
     def _scaled(self, pixels: torch.Tensor) -> tuple[torch.Tensor, torch.dtype]:
-        """``[*B, C, H, W]`` frames -> ``[N, C, H, W]`` in ``[-0.5, 0.5]`` in the layout, and the compute dtype."""
+        """``[*B, C, H, W]`` frames -> ``[N, C, H, W]`` scaled to ``pixels / 255 + pixel_offset`` in the layout, and
+        the compute dtype."""
         if pixels.shape[-3] != self.in_channels:
             raise ValueError(
                 f"PixelEncoder expects {self.in_channels} channels at dim -3, got shape {tuple(pixels.shape)}."
@@ -104,10 +110,10 @@ class PixelEncoder(nn.Module):
             x = x.contiguous(memory_format=torch.channels_last)
         dtype = self.compute_dtype(x.device)
         if dtype == torch.float32:
-            return x.float() / 255.0 - 0.5, dtype
-        # uint8 -> bf16 and x - 127.5 are exact (8 significant bits), so the one rounding is the scaling: the
-        # frames autocast would cast, without two fp32 copies of the batch.
-        return x.to(dtype, copy=True).sub_(127.5).div_(255.0), dtype
+            return x.float() / 255.0 + self.pixel_offset, dtype
+        # uint8 -> bf16 and x - 127.5 (or x - 0) are exact (8 significant bits), so the one rounding is the
+        # scaling: the frames autocast would cast, without two fp32 copies of the batch.
+        return x.to(dtype, copy=True).add_(255.0 * self.pixel_offset).div_(255.0), dtype
 
     def forward(self, pixels: torch.Tensor) -> torch.Tensor:
         batch = pixels.shape[:-3]

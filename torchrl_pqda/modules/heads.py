@@ -12,13 +12,52 @@ from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl_pqda.keys import ACTION, FEATURE
 
 
+class TanhLogStd(nn.Module):
+    """``[..., 2 * d] -> (loc, scale)`` with the log-std squashed by tanh into ``[low, high]`` (DMC-GB's actor).
+
+    ``log_std = low + (high - low) * (tanh(x) + 1) / 2`` and ``scale = exp(log_std)``: DMControl-GB's
+    ``Actor.forward`` with ``--actor_log_std_min -10 --actor_log_std_max 2``.
+
+    Examples:
+        >>> import torch
+        >>> loc, scale = TanhLogStd(-10.0, 2.0)(torch.tensor([[0.5, -1e3], [0.5, 1e3]]))
+        >>> scale.log().squeeze(-1).tolist()
+        [-10.0, 2.0]
+    """
+
+    def __init__(self, low: float = -10.0, high: float = 2.0) -> None:
+        super().__init__()
+        if not low < high:
+            raise ValueError(f"log-std bounds must satisfy low < high, got ({low}, {high}).")
+        self.low, self.high = float(low), float(high)
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        loc, log_std = x.chunk(2, dim=-1)
+        log_std = self.low + 0.5 * (self.high - self.low) * (torch.tanh(log_std) + 1)
+        return loc, log_std.exp()
+
+
 def make_actor(
     action_spec: TensorSpec,
     feature_dim: int = 50,
     hidden: int = 1024,
     feature_key: NestedKey = FEATURE,
+    *,
+    log_std_bounds: tuple[float, float] | None = None,
+    projection_from: int | None = None,
 ) -> ProbabilisticActor:
     """Tanh-Normal actor over features: ``feature -> 1024 -> 1024 -> (loc, scale) -> TanhNormal``.
+
+    Args:
+        action_spec: the bounded action spec.
+        feature_dim: size of the features the MLP reads.
+        hidden: width of the MLP's two hidden layers.
+        feature_key: the key the actor reads.
+        log_std_bounds: ``(low, high)``: the log-std squashed by tanh into them (:class:`TanhLogStd`, DMC-GB's
+            ``(-10, 2)``); ``None``: TorchRL's biased softplus scale (``NormalParamExtractor``).
+        projection_from: read ``projection_from``-d inputs (the conv trunk's flattened output) through the
+            actor's own ``Linear -> LayerNorm -> tanh`` projection to ``feature_dim`` (DMC-GB's actor encoder);
+            ``None``: read ``feature_dim``-d features as they are.
 
     Examples:
         >>> from torchrl.data import Bounded
@@ -27,10 +66,14 @@ def make_actor(
         ['feature']
     """
     action_dim = action_spec.shape[-1]
+    params = (NormalParamExtractor(scale_mapping="biased_softplus_1.0", scale_lb=1e-4) if log_std_bounds is None
+              else TanhLogStd(*log_std_bounds))
+    layers = [] if projection_from is None else [projection(projection_from, feature_dim)]
     net = nn.Sequential(
+        *layers,
         MLP(in_features=feature_dim, out_features=2 * action_dim, num_cells=[hidden, hidden],
             activation_class=nn.ReLU),
-        NormalParamExtractor(scale_mapping="biased_softplus_1.0", scale_lb=1e-4),
+        params,
     )
     module = TensorDictModule(net, in_keys=[feature_key], out_keys=["loc", "scale"])
     return ProbabilisticActor(
@@ -41,6 +84,11 @@ def make_actor(
         distribution_kwargs={"low": action_spec.space.low, "high": action_spec.space.high},
         return_log_prob=False,
     )
+
+
+def projection(in_features: int, feature_dim: int) -> nn.Sequential:
+    """``Linear -> LayerNorm -> tanh``: the projection of conv features to ``feature_dim`` (SAC-AE, DMC-GB)."""
+    return nn.Sequential(nn.Linear(in_features, feature_dim), nn.LayerNorm(feature_dim), nn.Tanh())
 
 
 class _QNet(nn.Module):

@@ -1,0 +1,58 @@
+"""The agent's SAC details: DMControl-GB's by default (or by config where they cost), the others reachable."""
+
+import torch
+from tensordict import TensorDict
+from torch import nn
+from torchrl.data import Bounded
+
+from torchrl_pqda.agents import PixelSAC, SACConfig
+from torchrl_pqda.agents.pixel_sac import LEGACY_CONFIG
+from torchrl_pqda.checkpoint import load_agent, save_agent_checkpoint
+
+SPEC = Bounded(-1, 1, shape=(2,))
+
+
+def small(**kwargs) -> SACConfig:
+    return SACConfig(hidden_dim=16, encoder_layers=2, **kwargs)
+
+
+def orthogonal(w: torch.Tensor, gain2: float = 1.0) -> bool:
+    """``w``'s rows (or columns, whichever are fewer) are orthogonal with squared norm ``gain2``."""
+    small_side = w @ w.T if w.shape[0] <= w.shape[1] else w.T @ w
+    return torch.allclose(small_side, gain2 * torch.eye(small_side.shape[0]), atol=1e-4)
+
+
+def test_defaults_are_dmcgb_init_log_std_squash_input_scaling_and_trunk():
+    agent = PixelSAC(SPEC, 9, 84, small())
+    enc = agent.encoder.module
+    convs = [m for m in enc.convs if isinstance(m, nn.Conv2d)]
+    for conv in convs:  # delta-orthogonal: only the kernel centre is non-zero, orthogonal with ReLU gain
+        centre = conv.weight[:, :, 1, 1]
+        assert conv.weight.abs().sum() == centre.abs().sum() and conv.bias.abs().sum() == 0
+        assert orthogonal(centre, gain2=2.0)
+    assert isinstance(enc.convs[-2], nn.Conv2d)  # no ReLU after the last conv, then Flatten
+    assert enc.pixel_offset == 0.0  # pixels / 255
+    linears = [m for net in (agent.actor, enc.head) for m in net.modules() if isinstance(m, nn.Linear)]
+    assert all(orthogonal(m.weight) and m.bias.abs().sum() == 0 for m in linears)
+    q_weights = [v for v in agent.loss.qvalue_network_params.values(True, True) if v.ndim == 3]  # [copy, out, in]
+    assert all(orthogonal(w[i]) for w in q_weights for i in range(2))  # each Q copy, after SACLoss re-drew it
+    # log-std squashed into [-10, 2]: even huge features give scales within [e^-10, e^2]
+    td = TensorDict(feature=torch.randn(64, 50) * 1e4, batch_size=[64])
+    scale = agent.actor.module[0](td)["scale"]  # the TensorDictModule writing loc and scale
+    assert scale.log().min() >= -10 - 1e-4 and scale.log().max() <= 2 + 1e-4
+
+
+def test_legacy_details_stay_reachable_and_old_checkpoints_keep_them(tmp_path):
+    legacy = PixelSAC(SPEC, 9, 84, small(**LEGACY_CONFIG))
+    enc = legacy.encoder.module
+    assert isinstance(enc.convs[-2], nn.ReLU) and enc.pixel_offset == -0.5
+    assert enc.convs[0].weight[:, :, 0, 0].abs().sum() > 0  # PyTorch's init
+    save_agent_checkpoint(tmp_path / "old.pt", legacy, {"env": {"image_size": 84}})
+    ckpt = torch.load(tmp_path / "old.pt", weights_only=False)
+    for field in LEGACY_CONFIG:  # a checkpoint written before these fields existed
+        del ckpt["sac_config"][field]
+    torch.save(ckpt, tmp_path / "old.pt")
+    restored, _, _ = load_agent(tmp_path / "old.pt")
+    assert {k: getattr(restored.config, k) for k in LEGACY_CONFIG} == LEGACY_CONFIG
+    pixels = TensorDict(pixels=torch.randint(0, 256, (3, 9, 84, 84), dtype=torch.uint8), batch_size=[3])
+    assert torch.equal(restored.encoder(pixels.clone())["feature"], legacy.encoder(pixels.clone())["feature"])
