@@ -48,6 +48,7 @@ agent:
   log_std_bounds: [-10, 2]  # the actor's log-std squashed by tanh into this range | null: TorchRL's biased softplus scale
   pixel_offset: 0.0         # encoder input = pixels / 255 + offset (DrQ/SAC-AE: -0.5)
   last_conv_relu: false     # a ReLU after the last conv (DrQ/SAC-AE: true)
+  critic_first: true        # the actor loss is computed after the critic's step (DMC-GB) | false: one backward for both
 
 buffer:
   capacity: ${budget.buffer_capacity}  # transitions kept (capped at the run's); each frame stored once: 28 kB with masks at 84x84

@@ -56,3 +56,32 @@ def test_legacy_details_stay_reachable_and_old_checkpoints_keep_them(tmp_path):
     assert {k: getattr(restored.config, k) for k in LEGACY_CONFIG} == LEGACY_CONFIG
     pixels = TensorDict(pixels=torch.randint(0, 256, (3, 9, 84, 84), dtype=torch.uint8), batch_size=[3])
     assert torch.equal(restored.encoder(pixels.clone())["feature"], legacy.encoder(pixels.clone())["feature"])
+
+
+def fake_batch(n=8, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    pix = lambda: torch.randint(0, 256, (n, 9, 84, 84), dtype=torch.uint8, generator=g)
+    return TensorDict(
+        pixels=pix(), action=torch.rand(n, 2, generator=g) * 2 - 1,
+        next=TensorDict(pixels=pix(), reward=torch.rand(n, 1, generator=g), done=torch.zeros(n, 1, dtype=torch.bool),
+                        terminated=torch.zeros(n, 1, dtype=torch.bool), batch_size=[n]),
+        batch_size=[n],
+    )
+
+
+def test_critic_first_steps_the_actor_on_the_stepped_critic_and_leaves_the_critic_as_it_was():
+    agents = {}
+    for first in (True, False):
+        torch.manual_seed(0)
+        agents[first] = PixelSAC(SPEC, 9, 84, small(critic_first=first))
+        for seed in (0, 1):  # the second update steps the actor (actor_update_freq=2)
+            torch.manual_seed(10 + seed)
+            metrics = agents[first].update(fake_batch(seed=seed))
+        agents[first].metrics = metrics
+    new, old = agents[True], agents[False]
+    q_new, q_old = new.loss.qvalue_network_params, old.loss.qvalue_network_params
+    assert all(torch.equal(q_new.get(k), q_old.get(k)) for k in q_new.keys(True, True))  # same critic step
+    assert all(torch.equal(a, b) for a, b in zip(new.encoder.parameters(), old.encoder.parameters()))
+    # the actor's loss read the stepped Q heads: another loss, another actor step
+    assert new.metrics["loss_actor"] != old.metrics["loss_actor"]
+    assert not all(torch.equal(a, b) for a, b in zip(new.actor.parameters(), old.actor.parameters()))

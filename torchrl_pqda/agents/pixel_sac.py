@@ -90,10 +90,12 @@ class SACConfig:
     log_std_bounds: tuple[float, float] | None = (-10.0, 2.0)  # tanh-squashed log-std; None: softplus scale
     pixel_offset: float = 0.0  # encoder input: pixels / 255 + offset (DMC-GB 0; DrQ -0.5)
     last_conv_relu: bool = False  # a ReLU after the last conv (DrQ / SAC-AE); DMC-GB's trunk ends with the conv
+    critic_first: bool = True  # the actor loss is computed after the critic's step, with the stepped Q heads
 
 
 #: what checkpoints saved before these fields existed were trained with (issue 11 made DMC-GB's the defaults)
-LEGACY_CONFIG = {"init": "torch", "log_std_bounds": None, "pixel_offset": -0.5, "last_conv_relu": True}
+LEGACY_CONFIG = {"init": "torch", "log_std_bounds": None, "pixel_offset": -0.5, "last_conv_relu": True,
+                 "critic_first": False}
 
 
 def _merge(out: TensorDictBase, terms: TensorDictBase, name: str) -> None:
@@ -266,6 +268,7 @@ class PixelSAC(nn.Module):
         for view in self.update_views.values():
             sac_batch = view(sac_batch)
         sac_batch = self.encode(sac_batch)
+        self._encoded = sac_batch  # what step() recomputes the actor's loss on, with config.critic_first
         out = self.loss(sac_batch)
         aux_batch = batch if rows is not None and rows < batch.shape[0] else sac_batch
         for name, term in self.auxiliaries.items():
@@ -274,19 +277,29 @@ class PixelSAC(nn.Module):
         return out, aux_batch
 
     def step(self, out: TensorDictBase, update: int) -> None:
-        """Backward and optimiser steps for the terms ``out`` of the ``update``-th update, then target updates."""
+        """Backward and optimiser steps for the terms ``out`` of the ``update``-th update, then target updates.
+
+        With ``config.critic_first`` (DMControl-GB's order) the critic (and the auxiliaries) step first, then the
+        actor and temperature losses are computed again, on the rows :meth:`losses` encoded, with the stepped Q
+        heads (and the features encoded before the step: DMControl-GB encodes the frames again there), and step;
+        ``out``'s ``loss_actor``, ``loss_alpha`` and ``entropy`` become those. Otherwise one backward pass serves
+        every term.
+        """
         update_actor = update % self.config.actor_update_freq == 0
         critic_loss = sum(v for k, v in out.items() if k.startswith("loss_") and k not in ACTOR_TERMS)
-        loss = critic_loss + (out["loss_actor"] + out["loss_alpha"] if update_actor else 0.0)
-        names = ["critic_optim"] + (["actor_optim", "alpha_optim"] if update_actor else [])
         ran = [name for name, term in self.auxiliaries.items() if term.runs_at(update) and not term.separate]
-        names += [f"{name}_optim" for name in ran if f"{name}_optim" in self.optimizers]
-        optims = [self.optimizers[n] for n in names]
-        for optim in optims:
-            optim.zero_grad(set_to_none=True)
-        loss.backward()
-        for optim in optims:
-            optim.step()
+        critic_names = ["critic_optim"] + [f"{name}_optim" for name in ran if f"{name}_optim" in self.optimizers]
+        if not update_actor:
+            self._backward_step(critic_loss, critic_names)
+        elif not self.config.critic_first:
+            self._backward_step(critic_loss + out["loss_actor"] + out["loss_alpha"],
+                                critic_names + ["actor_optim", "alpha_optim"])
+        else:
+            self._backward_step(critic_loss, critic_names)
+            loss_actor, metadata = self.loss.actor_loss(self._encoded)
+            loss_alpha = self.loss.alpha_loss(metadata["log_prob"]).mean()
+            self._backward_step(loss_actor + loss_alpha, ["actor_optim", "alpha_optim"])
+            out.update({"loss_actor": loss_actor, "loss_alpha": loss_alpha, "entropy": -metadata["log_prob"].mean()})
         for name in ran:
             self.auxiliaries[name].after_step()
         if update % self.config.target_update_freq == 0:
@@ -312,6 +325,14 @@ class PixelSAC(nn.Module):
             term.after_step()
             _merge(out, terms, name)
         return out
+
+    def _backward_step(self, loss: torch.Tensor, names: list[str]) -> None:
+        optims = [self.optimizers[n] for n in names]
+        for optim in optims:
+            optim.zero_grad(set_to_none=True)
+        loss.backward()
+        for optim in optims:
+            optim.step()
 
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         """One gradient update on a sampled batch; returns the metrics (every loss term, alpha, Q stats)."""
