@@ -49,6 +49,8 @@ agent:
   pixel_offset: 0.0         # encoder input = pixels / 255 + offset (DrQ/SAC-AE: -0.5)
   last_conv_relu: false     # a ReLU after the last conv (DrQ/SAC-AE: true)
   critic_first: true        # the actor loss is computed after the critic's step (DMC-GB) | false: one backward for both
+  actor_projection: own     # own: the actor's Linear+LayerNorm+tanh over the detached conv trunk (DMC-GB) | shared: the critic's features
+  next_action: target       # the TD target's next action from target-encoder features | online: one more conv pass (DMC-GB; ~10% per update)
 
 buffer:
   capacity: ${budget.buffer_capacity}  # transitions kept (capped at the run's); each frame stored once: 28 kB with masks at 84x84

@@ -84,8 +84,8 @@ def test_update_changes_encoder_through_critic_and_steps_targets():
 def test_encoder_runs_once_per_batch_and_view():
     agent = small_agent(consistency="paqc")
     calls = []
-    agent.encoder.module.register_forward_hook(lambda m, i, o: calls.append(i[0].shape[0]))
-    agent.target_encoder.module.register_forward_hook(lambda m, i, o: calls.append(-i[0].shape[0]))
+    agent.encoder.module.convs.register_forward_hook(lambda m, i, o: calls.append(i[0].shape[0]))  # conv passes
+    agent.target_encoder.module.convs.register_forward_hook(lambda m, i, o: calls.append(-i[0].shape[0]))
     agent.update(fake_batch(n=8, aug=True))
     assert calls == [8, 8, -8]  # online: once per view (clean, augmented); target: next frames once
 

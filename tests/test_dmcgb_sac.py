@@ -6,7 +6,7 @@ from torch import nn
 from torchrl.data import Bounded
 
 from torchrl_pqda.agents import PixelSAC, SACConfig
-from torchrl_pqda.agents.pixel_sac import LEGACY_CONFIG
+from torchrl_pqda.agents.pixel_sac import LEGACY_CONFIG, actor_input
 from torchrl_pqda.checkpoint import load_agent, save_agent_checkpoint
 
 SPEC = Bounded(-1, 1, shape=(2,))
@@ -37,7 +37,7 @@ def test_defaults_are_dmcgb_init_log_std_squash_input_scaling_and_trunk():
     q_weights = [v for v in agent.loss.qvalue_network_params.values(True, True) if v.ndim == 3]  # [copy, out, in]
     assert all(orthogonal(w[i]) for w in q_weights for i in range(2))  # each Q copy, after SACLoss re-drew it
     # log-std squashed into [-10, 2]: even huge features give scales within [e^-10, e^2]
-    td = TensorDict(feature=torch.randn(64, 50) * 1e4, batch_size=[64])
+    td = TensorDict({actor_input("feature"): torch.randn(64, enc.trunk_dim) * 1e4}, batch_size=[64])  # own projection
     scale = agent.actor.module[0](td)["scale"]  # the TensorDictModule writing loc and scale
     assert scale.log().min() >= -10 - 1e-4 and scale.log().max() <= 2 + 1e-4
 
@@ -85,3 +85,31 @@ def test_critic_first_steps_the_actor_on_the_stepped_critic_and_leaves_the_criti
     # the actor's loss read the stepped Q heads: another loss, another actor step
     assert new.metrics["loss_actor"] != old.metrics["loss_actor"]
     assert not all(torch.equal(a, b) for a, b in zip(new.actor.parameters(), old.actor.parameters()))
+
+
+def test_actor_with_its_own_projection_reads_the_detached_trunk_and_the_next_action_the_online_encoder():
+    agent = PixelSAC(SPEC, 9, 84, small(actor_projection="own", next_action="online", consistency="paqc"))
+    enc = agent.encoder.module
+    projection = next(m for m in agent.actor.modules() if isinstance(m, nn.Linear))
+    assert projection.in_features == enc.trunk_dim and projection.out_features == 50  # its own, over the trunk
+    calls = []
+    enc.convs.register_forward_hook(lambda m, i, o: calls.append(i[0].shape[0]))
+    agent.target_encoder.module.convs.register_forward_hook(lambda m, i, o: calls.append(-i[0].shape[0]))
+    heads = []
+    enc.head.register_forward_hook(lambda m, i, o: heads.append(1))
+    batch = fake_batch()
+    batch["pixels_aug"] = batch["pixels"].flip(-1)
+    out = agent.losses(batch)
+    assert calls == [8, 8, -8, 8]  # clean, augmented, target on next frames, online on next frames (the action)
+    assert torch.equal(batch["next", "actor_input", "feature"], enc.conv_features(batch["next", "pixels"]))
+    out["loss_actor"].backward(retain_graph=True)  # the actor's loss trains its projection, never the encoder
+    assert projection.weight.grad is not None and all(p.grad is None for p in enc.parameters())
+    out["loss_qvalue"].backward()
+    assert all(p.grad is not None for p in enc.parameters())
+    heads.clear()
+    agent.policy(TensorDict(pixels=batch["pixels"], batch_size=[8]))
+    assert heads == []  # the collection policy runs the trunk and the actor, not the critic's projection
+    batch = fake_batch(seed=1)
+    batch["pixels_aug"] = batch["pixels"].flip(-1)
+    metrics = agent.update(batch)
+    assert all(torch.isfinite(torch.tensor(v)) for v in metrics.values())

@@ -43,6 +43,9 @@ FEATURE_AUG: str = "feature_aug"
 #: the action (TorchRL's default key).
 ACTION: str = "action"
 
+#: sub-tensordict of what the actor reads, per feature key: the critic's features, or the conv trunk's output when
+#: the actor has its own projection (DMControl-GB); ``("next", ACTOR_INPUT, FEATURE)`` picks the TD target's action.
+ACTOR_INPUT: str = "actor_input"
 #: frame key -> feature key: which view the agent's encoder reads and where it writes its features.
 VIEWS: dict[NestedKey, NestedKey] = {PIXELS: FEATURE, PIXELS_AUG: FEATURE_AUG}
 

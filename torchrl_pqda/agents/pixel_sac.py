@@ -45,7 +45,7 @@ from torchrl.data import TensorSpec
 from torchrl.objectives import SoftUpdate
 
 from torchrl_pqda.agents.auxiliary import AuxiliaryLoss
-from torchrl_pqda.keys import PIXELS, VIEWS
+from torchrl_pqda.keys import ACTOR_INPUT, PIXELS, VIEWS
 from torchrl_pqda.modules.encoder import PixelEncoder
 from torchrl_pqda.modules.heads import make_actor, make_qvalue
 from torchrl_pqda.modules.weight_init import dmcgb_init_
@@ -53,6 +53,23 @@ from torchrl_pqda.objectives.paqc import Consistency, PAQCLoss
 from torchrl_pqda.precision import Precision
 
 __all__ = ["LEGACY_CONFIG", "PixelSAC", "SACConfig"]
+
+def actor_input(feature_key: NestedKey) -> tuple:
+    """The key of what the actor reads for the view whose critic features are at ``feature_key``."""
+    return (ACTOR_INPUT, *(feature_key if isinstance(feature_key, tuple) else (feature_key,)))
+
+
+class _ConvFeatures(nn.Module):
+    """``pixels -> `` the encoder's conv features: the policy's first module for an actor with its own projection.
+    The encoder is a submodule, so the policy holds it (its weights, its precision), its head unused."""
+
+    def __init__(self, encoder: PixelEncoder) -> None:
+        super().__init__()
+        self.encoder = encoder
+
+    def forward(self, pixels: torch.Tensor) -> torch.Tensor:
+        return self.encoder.conv_features(pixels)
+
 
 #: the loss entries that train the actor and the temperature; every other ``loss_*`` entry trains the critic
 ACTOR_TERMS = ("loss_actor", "loss_alpha")
@@ -91,11 +108,13 @@ class SACConfig:
     pixel_offset: float = 0.0  # encoder input: pixels / 255 + offset (DMC-GB 0; DrQ -0.5)
     last_conv_relu: bool = False  # a ReLU after the last conv (DrQ / SAC-AE); DMC-GB's trunk ends with the conv
     critic_first: bool = True  # the actor loss is computed after the critic's step, with the stepped Q heads
+    actor_projection: Literal["own", "shared"] = "own"  # own: the actor's Linear+LayerNorm+tanh on the conv trunk
+    next_action: Literal["target", "online"] = "target"  # the TD target's next action: DMC-GB's "online" costs ~10%
 
 
 #: what checkpoints saved before these fields existed were trained with (issue 11 made DMC-GB's the defaults)
 LEGACY_CONFIG = {"init": "torch", "log_std_bounds": None, "pixel_offset": -0.5, "last_conv_relu": True,
-                 "critic_first": False}
+                 "critic_first": False, "actor_projection": "shared", "next_action": "target"}
 
 
 def _merge(out: TensorDictBase, terms: TensorDictBase, name: str) -> None:
@@ -144,14 +163,18 @@ class PixelSAC(nn.Module):
             raise ValueError(f"config.views must map the clean {PIXELS!r} key to a feature key, got {config.views}.")
         self.views: dict[NestedKey, NestedKey] = dict(config.views)
         clean_feature = self.views[PIXELS]
-        if config.init not in ("dmcgb", "torch"):
-            raise ValueError(f"config.init must be 'dmcgb' or 'torch', got {config.init!r}.")
+        for name, allowed in (("init", ("dmcgb", "torch")), ("actor_projection", ("own", "shared")),
+                              ("next_action", ("target", "online"))):
+            if getattr(config, name) not in allowed:
+                raise ValueError(f"config.{name} must be one of {allowed}, got {getattr(config, name)!r}.")
+        self.own_projection = config.actor_projection == "own"
         encoder = PixelEncoder(in_channels, image_size, config.encoder_layers, config.num_filters, config.feature_dim,
                                precision=config.precision, channels_last=config.channels_last,
                                pixel_offset=config.pixel_offset, last_relu=config.last_conv_relu)
         bounds = None if config.log_std_bounds is None else tuple(config.log_std_bounds)
-        self.actor = make_actor(action_spec, config.feature_dim, config.hidden_dim, clean_feature,
-                                log_std_bounds=bounds)
+        self.actor = make_actor(action_spec, config.feature_dim, config.hidden_dim, actor_input(clean_feature),
+                                log_std_bounds=bounds,
+                                projection_from=encoder.trunk_dim if self.own_projection else None)
         self.qvalue = make_qvalue(action_spec, config.feature_dim, config.hidden_dim, clean_feature)
         if config.init == "dmcgb":
             dmcgb_init_(encoder)
@@ -174,8 +197,9 @@ class PixelSAC(nn.Module):
             action_spec=action_spec,
             target_entropy="auto",  # -|A|
         )
-        aug_views = [v for k, v in self.views.items() if k != PIXELS]
-        self.loss.set_keys(observation=clean_feature, observation_aug=aug_views[0] if aug_views else None)
+        aug = next((v for k, v in self.views.items() if k != PIXELS), None)
+        self.loss.set_keys(observation=clean_feature, observation_aug=aug, actor_observation=actor_input(clean_feature),
+                           actor_observation_aug=None if aug is None else actor_input(aug))
         self.loss.make_value_estimator(gamma=config.gamma)
         _ = self.loss.target_entropy  # SACLoss registers this buffer lazily: make state dicts match now
         self.target_qvalue_updater = SoftUpdate(self.loss, tau=config.critic_tau)
@@ -184,8 +208,11 @@ class PixelSAC(nn.Module):
                 with copy_params.to_module(self.qvalue):
                     dmcgb_init_(self.qvalue)
             self.loss.target_qvalue_network_params.data.update_(self.loss.qvalue_network_params.data)  # targets = online
-        # What the collector and the evaluator run: online encoder then actor, on raw uint8 pixels.
-        self.policy = TensorDictSequential(self.encoder, self.actor)
+        # What the collector and the evaluator run: the online encoder (its conv trunk only, for an actor with its
+        # own projection) then the actor, on raw uint8 pixels.
+        reads = _ConvFeatures(encoder) if self.own_projection else encoder
+        self.policy = TensorDictSequential(
+            TensorDictModule(reads, in_keys=[PIXELS], out_keys=[actor_input(clean_feature)]), self.actor)
 
         adam = torch.optim.Adam
         self.critic_optim = adam(
@@ -237,18 +264,34 @@ class PixelSAC(nn.Module):
         """Write the features every view needs, running the online encoder once per view, the target once.
 
         The online encoder sees each present view (clean, augmented), with gradient: the critic loss trains
-        it through these features. The target encoder sees the next frames, without gradient: they only feed
-        the TD target, where ``SACLoss`` also runs the actor on them for the next action (DMControl-GB runs
-        the actor on online-encoder features there; one encoder pass fewer is our choice, per DESIGN). Views
-        are encoded one call each rather than concatenated into one batch: on CPU the concatenated batch was
-        the slower of the two (``results/bench/implementation_choices.md``); on a GPU the difference is a
-        kernel launch.
+        it through these features. It writes the critic's features and, under ``("actor_input", <feature key>)``,
+        what the actor reads: the conv trunk's output for an actor with its own projection (``actor_projection=
+        "own"``, DMControl-GB's; the actor's losses read it detached), or the critic's features (``"shared"``).
+        The target encoder sees the next frames, without gradient, for the target Q heads; the TD target's next
+        action reads the target encoder's output there too (``next_action="target"``: one encoder pass fewer) or
+        the online encoder's (``"online"``, DMControl-GB's). Views are encoded one call each rather than
+        concatenated into one batch: on CPU the concatenated batch was the slower of the two
+        (``results/bench/implementation_choices.md``); on a GPU the difference is a kernel launch.
         """
+        encoder, own = self.encoder.module, self.own_projection
         for pixels_key, feature_key in self.views.items():
             if pixels_key in tensordict.keys(True):
-                tensordict.set(feature_key, self.encoder.module(tensordict.get(pixels_key)))
+                pixels = tensordict.get(pixels_key)
+                trunk, features = encoder.trunk_and_features(pixels) if own else (None, encoder(pixels))
+                tensordict.set(feature_key, features)
+                tensordict.set(actor_input(feature_key), trunk if own else features)
+        clean = self.views[PIXELS]
         with torch.no_grad():
-            tensordict.set(("next", self.views[PIXELS]), self.target_encoder.module(tensordict["next", PIXELS]))
+            nxt = tensordict.get(("next", PIXELS))
+            target = self.target_encoder.module
+            if own and self.config.next_action == "target":
+                trunk, features = target.trunk_and_features(nxt)
+            else:
+                trunk, features = None, target(nxt)
+            tensordict.set(("next", clean), features)
+            if self.config.next_action == "online":
+                trunk, features = (encoder.conv_features(nxt), None) if own else (None, encoder(nxt))
+            tensordict.set(("next", *actor_input(clean)), trunk if own else features)
         return tensordict
 
     def losses(self, batch: TensorDictBase, update: int | None = None) -> TensorDictBase:

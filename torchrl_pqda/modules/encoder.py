@@ -124,6 +124,17 @@ class PixelEncoder(nn.Module):
             h = self.head[0](self.convs(x))  # the projection
         return self.head[1:](h.float()).reshape(*batch, self.feature_dim)
 
+    def trunk_and_features(self, pixels: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The flattened conv features ``[*B, trunk_dim]`` (fp32) and their projection ``[*B, feature_dim]``, from
+        one pass of the convs (what an actor with its own projection and the critic read)."""
+        batch = pixels.shape[:-3]
+        x, dtype = self._scaled(pixels)
+        with autocast(dtype, x.device.type):
+            conv = self.convs(x)
+            h = self.head[0](conv)  # the projection
+        features = self.head[1:](h.float()).reshape(*batch, self.feature_dim)
+        return conv.float().reshape(*batch, self.trunk_dim), features
+
     def conv_features(self, pixels: torch.Tensor) -> torch.Tensor:
         """The flattened conv features ``[*B, trunk_dim]`` (fp32), before the projection head."""
         batch = pixels.shape[:-3]

@@ -92,10 +92,17 @@ class PAQCLoss(PixelSACLoss):
             observation (NestedKey): what the actor and Q networks read for the clean view. Defaults to
                 ``"feature"``.
             observation_aug (NestedKey): the same for the augmented view. Defaults to ``"feature_aug"``.
+            actor_observation (NestedKey): what the actor reads for the clean view, when it is not what the Q
+                networks read (an actor with its own projection of the conv trunk, DMControl-GB's). Defaults to
+                ``None``: ``observation``.
+            actor_observation_aug (NestedKey): the same for the augmented view. Defaults to ``None``:
+                ``observation_aug``.
         """
 
         observation: NestedKey = FEATURE
         observation_aug: NestedKey = FEATURE_AUG
+        actor_observation: NestedKey | None = None
+        actor_observation_aug: NestedKey | None = None
 
     default_keys = _AcceptedKeys
 
@@ -131,30 +138,42 @@ class PAQCLoss(PixelSACLoss):
         self.out_keys = [*self.out_keys, *extra, *diagnostics]
         self._shared_pass: dict[str, torch.Tensor] | None = None
 
+    def actor_key(self, augmented: bool = False) -> NestedKey:
+        """The key the actor reads for the clean (or augmented) view."""
+        keys = self.tensor_keys
+        own = keys.actor_observation_aug if augmented else keys.actor_observation
+        return own if own is not None else (keys.observation_aug if augmented else keys.observation)
+
     def _set_in_keys(self):
         super()._set_in_keys()
         if self.consistency != "none":
-            self.in_keys = sorted({*self.in_keys, self.tensor_keys.observation_aug}, key=str)
+            extra = {self.tensor_keys.observation_aug}
+            if self.consistency == "paqc":
+                extra.add(self.actor_key(augmented=True))
+            self.in_keys = sorted({*self.in_keys, *extra}, key=str)
 
     def _check_keys(self, tensordict: TensorDictBase) -> None:
-        obs = self.tensor_keys.observation
-        for name, net in (("qvalue", self.qvalue_network), ("actor", self.actor_network)):
-            if obs not in net.in_keys:
+        for name, net, key in (("qvalue", self.qvalue_network, self.tensor_keys.observation),
+                               ("actor", self.actor_network, self.actor_key())):
+            if key not in net.in_keys:
                 raise KeyError(
-                    f"tensor_keys.observation={obs!r} is not read by the {name} network (in_keys "
-                    f"{net.in_keys}); set_keys(observation=...) to the key both networks read."
+                    f"{key!r} is not read by the {name} network (in_keys {net.in_keys}); set_keys(observation=...) "
+                    "to the key the Q network reads (and actor_observation=... to the actor's, if it differs)."
                 )
-        aug = self.tensor_keys.observation_aug
-        if self.consistency != "none" and aug not in tensordict.keys(True):
-            raise KeyError(
-                f"consistency={self.consistency!r} reads the augmented view {aug!r}, which the batch lacks "
-                f"(keys {sorted(map(str, tensordict.keys(True, True)))}); set_keys(observation_aug=...)."
-            )
+        views = {"paqc": [self.tensor_keys.observation_aug, self.actor_key(augmented=True)],
+                 "none": []}.get(self.consistency, [self.tensor_keys.observation_aug])
+        for aug in views:
+            if aug not in tensordict.keys(True):
+                raise KeyError(
+                    f"consistency={self.consistency!r} reads the augmented view {aug!r}, which the batch lacks "
+                    f"(keys {sorted(map(str, tensordict.keys(True, True)))}); set_keys(observation_aug=...)."
+                )
 
     def policy_mean(self, tensordict: TensorDictBase, observation: NestedKey) -> torch.Tensor:
-        """``mu(obs)``: the deterministic action of the current policy on the (detached) ``observation``."""
+        """``mu(obs)``: the deterministic action of the current policy on the (detached) actor input at
+        ``observation``."""
         td = tensordict.select(*self.actor_network.in_keys, strict=False).detach()
-        td.set(self.tensor_keys.observation, tensordict.get(observation).detach())
+        td.set(self.actor_key(), tensordict.get(observation).detach())
         params = self.actor_network_params.detach() if self.detach_policy_action else self.actor_network_params
         with set_exploration_type(ExplorationType.DETERMINISTIC), params.to_module(self.actor_network):
             return self.actor_network.get_dist(td).deterministic_sample
@@ -167,7 +186,7 @@ class PAQCLoss(PixelSACLoss):
         td_aug = td_q.clone(False)
         td_aug.set(self.tensor_keys.observation, tensordict.get(self.tensor_keys.observation_aug))
         if self.consistency == "paqc":  # eq. 5: a' = mu(Aug(s)); q_orig (eq. 4) keeps the buffer action
-            td_aug.set(self.tensor_keys.action, self.policy_mean(tensordict, self.tensor_keys.observation_aug))
+            td_aug.set(self.tensor_keys.action, self.policy_mean(tensordict, self.actor_key(augmented=True)))
         batch = td_q.shape[0]
         q = sac.twin_q(self, torch.cat([td_q, td_aug], 0))  # one call: clean and augmented rows together
         return q[:, :batch], q[:, batch:]
