@@ -7,8 +7,13 @@ One update (DMControl-GB's SAC schedule), :meth:`PixelSAC.update`:
 2. the loss (:class:`~torchrl_pqda.objectives.PAQCLoss`, a ``SACLoss``) reads those features, and so does every
    :class:`~torchrl_pqda.agents.AuxiliaryLoss` the agent was given (:meth:`PixelSAC.losses`);
 3. the critic optimiser steps the Q heads *and* the encoder every update; the actor and temperature step
-   every ``actor_update_freq`` updates; the target Q heads (tau 0.01) and target encoder (tau 0.05) are
-   soft-updated every ``target_update_freq`` updates (:meth:`PixelSAC.step`).
+   every ``actor_update_freq`` updates, after the critic (``config.critic_first``, DMControl-GB's order); the
+   target Q heads (tau 0.01) and target encoder (tau 0.05) are soft-updated every ``target_update_freq``
+   updates (:meth:`PixelSAC.step`).
+
+``SACConfig``'s defaults follow DMControl-GB's SAC (``src/algorithms/``): its init, the actor's log-std range and
+own projection of the conv trunk, the input scaling and trunk end, the update order; ``LEGACY_CONFIG`` holds the
+values before (SAC-AE/DrQ's), and ``next_action="online"`` DMC-GB's TD-target action (one more encoder pass).
 
 Extension points, so that a method built on this agent composes rather than forks it:
 
@@ -52,7 +57,8 @@ from torchrl_pqda.modules.weight_init import dmcgb_init_
 from torchrl_pqda.objectives.paqc import Consistency, PAQCLoss
 from torchrl_pqda.precision import Precision
 
-__all__ = ["LEGACY_CONFIG", "PixelSAC", "SACConfig"]
+__all__ = ["LEGACY_CONFIG", "PixelSAC", "SACConfig", "actor_input"]
+
 
 def actor_input(feature_key: NestedKey) -> tuple:
     """The key of what the actor reads for the view whose critic features are at ``feature_key``."""
@@ -60,8 +66,8 @@ def actor_input(feature_key: NestedKey) -> tuple:
 
 
 class _ConvFeatures(nn.Module):
-    """``pixels -> `` the encoder's conv features: the policy's first module for an actor with its own projection.
-    The encoder is a submodule, so the policy holds it (its weights, its precision), its head unused."""
+    """The encoder's conv features of the pixels: the policy's first module for an actor with its own projection.
+    The encoder is a submodule, so the policy holds it (its weights, its precision); its head goes unused."""
 
     def __init__(self, encoder: PixelEncoder) -> None:
         super().__init__()
@@ -234,6 +240,7 @@ class PixelSAC(nn.Module):
         for name, term in (auxiliaries or {}).items():
             self.add_auxiliary(name, term)
         self.register_buffer("num_updates", torch.zeros((), dtype=torch.long))
+        self._encoded: TensorDictBase | None = None  # the rows the last losses() encoded (critic_first reads them)
 
     def add_auxiliary(self, name: str, term: AuxiliaryLoss) -> None:
         """Compose an extra loss term into the update, with an optimiser ``"<name>_optim"`` for its own parameters."""
@@ -338,6 +345,8 @@ class PixelSAC(nn.Module):
             self._backward_step(critic_loss + out["loss_actor"] + out["loss_alpha"],
                                 critic_names + ["actor_optim", "alpha_optim"])
         else:
+            if self._encoded is None:
+                raise RuntimeError("step() with config.critic_first needs the batch losses() encoded: call losses first.")
             self._backward_step(critic_loss, critic_names)
             loss_actor, metadata = self.loss.actor_loss(self._encoded)
             loss_alpha = self.loss.alpha_loss(metadata["log_prob"]).mean()
