@@ -42,15 +42,16 @@ agent:
   compile: false            # torch.compile the encoder: a 1.5 min first update here, then no faster
   aug_view: ${oc.select:algo.aug_view,pixels_aug}  # frames the consistency term reads: pixels_aug (sampling) or pixels_masked (SGQN, in the update)
   batch_size: ${oc.select:algo.sac_batch_size,null}  # rows of each batch the SAC loss uses (null: all; SODA: budget.batch_size of its 256)
-  # DMControl-GB's SAC details (its src/algorithms/): its value is the default but for next_action; the other value
-  # of each is SAC-AE/DrQ's, and this recipe's before issue 11 (README: SAC details)
+  # DMControl-GB's SAC details (its src/algorithms/), its values by default; the other value of each is SAC-AE/DrQ's,
+  # and this recipe's before issue 11 (README: SAC details)
   init: dmcgb               # weights: dmcgb (orthogonal Linear, delta-orthogonal conv, zero bias) | torch (PyTorch's defaults)
   log_std_bounds: [-10, 2]  # the actor's log-std squashed by tanh into this range | null: TorchRL's biased softplus scale
   pixel_offset: 0.0         # encoder input = pixels / 255 + offset (DrQ/SAC-AE: -0.5)
   last_conv_relu: false     # a ReLU after the last conv (DrQ/SAC-AE: true)
-  critic_first: true        # the actor loss is computed after the critic's step (DMC-GB) | false: one backward for both
-  actor_projection: own     # own: the actor's Linear+LayerNorm+tanh over the detached conv trunk (DMC-GB) | shared: the critic's features
-  next_action: target       # the TD target's next action from target-encoder features | online: one more conv pass (DMC-GB; ~10% per update)
+  # DMC-GB's values of the next three cost update time (results/bench/sac_details.md): budget=paper sets them
+  critic_first: ${budget.critic_first}  # true (DMC-GB): the actor loss after the critic's step | false: one backward for both
+  actor_projection: ${budget.actor_projection}  # own (DMC-GB): the actor's Linear+LayerNorm+tanh over the detached conv trunk | shared: the critic's features
+  next_action: ${budget.next_action}  # online (DMC-GB): the TD target's action from the online encoder (one more conv pass) | target
 
 buffer:
   capacity: ${budget.buffer_capacity}  # transitions kept (capped at the run's); each frame stored once: 28 kB with masks at 84x84

@@ -22,7 +22,7 @@ def orthogonal(w: torch.Tensor, gain2: float = 1.0) -> bool:
     return torch.allclose(small_side, gain2 * torch.eye(small_side.shape[0]), atol=1e-4)
 
 
-def test_defaults_are_dmcgb_init_log_std_squash_input_scaling_and_trunk():
+def test_defaults_are_dmcgb_init_log_std_squash_input_scaling_and_trunk_end():
     agent = PixelSAC(SPEC, 9, 84, small())
     enc = agent.encoder.module
     convs = [m for m in enc.convs if isinstance(m, nn.Conv2d)]
@@ -37,7 +37,7 @@ def test_defaults_are_dmcgb_init_log_std_squash_input_scaling_and_trunk():
     q_weights = [v for v in agent.loss.qvalue_network_params.values(True, True) if v.ndim == 3]  # [copy, out, in]
     assert all(orthogonal(w[i]) for w in q_weights for i in range(2))  # each Q copy, after SACLoss re-drew it
     # log-std squashed into [-10, 2]: even huge features give scales within [e^-10, e^2]
-    td = TensorDict({actor_input("feature"): torch.randn(64, enc.trunk_dim) * 1e4}, batch_size=[64])  # own projection
+    td = TensorDict({actor_input("feature"): torch.randn(64, 50) * 1e4}, batch_size=[64])
     scale = agent.actor.module[0](td)["scale"]  # the TensorDictModule writing loc and scale
     assert scale.log().min() >= -10 - 1e-4 and scale.log().max() <= 2 + 1e-4
 

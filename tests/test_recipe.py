@@ -119,6 +119,9 @@ def test_paper_budget_is_dmcgb_schedule_in_agent_steps():
     assert (cfg.collect.frames, cfg.collect.seed_frames, cfg.eval.every_frames) == (2_000_000, 4000, 40_000)
     assert (cfg.collect.burst_updates, cfg.eval.episodes, cfg.buffer.batch_size) == (1000, 30, 128)
     assert (cfg.agent.encoder_layers, cfg.agent.feature_dim) == (11, 100)
+    assert (cfg.agent.critic_first, cfg.agent.actor_projection, cfg.agent.next_action) == (True, "own", "online")
+    cpu = config("budget=cpu").agent  # the cpu budget keeps the cheaper three (DMC-GB's cost update time)
+    assert (cpu.critic_first, cpu.actor_projection, cpu.next_action, cpu.init) == (False, "shared", "target", "dmcgb")
     assert buffer_capacity(cfg) == 500_000 + 2000 + 1  # every transition, and 2000 episodes' first frames
     assert config("budget=paper", "task=cartpole-swingup").collect.frames == 4_000_000
 

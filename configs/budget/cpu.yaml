@@ -10,3 +10,6 @@ eval_episodes: 5            # episodes per evaluation
 checkpoint_every_frames: 10000
 encoder_layers: 4           # conv layers (SAC-AE/DrQ; DMC-GB 11)
 feature_dim: 50             # encoder feature size (SAC-AE/DrQ; DMC-GB 100)
+critic_first: false         # one backward for critic and actor (DMC-GB's order costs update time; paper: true)
+actor_projection: shared    # the actor reads the critic's features (paper: own, DMC-GB's)
+next_action: target         # the TD target's action from target-encoder features (paper: online, DMC-GB's)

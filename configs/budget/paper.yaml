@@ -13,3 +13,6 @@ eval_episodes: 30           # --eval_episodes 30; the final 100-episode evaluati
 checkpoint_every_frames: ${pqda.mul:100000,${task.action_repeat}}  # every 100k agent steps (--save_freq 100k)
 encoder_layers: 11          # --num_shared_layers 11
 feature_dim: 100            # --projection_dim 100
+critic_first: true          # DMC-GB's update order: the critic steps before the actor's loss
+actor_projection: own       # DMC-GB's actor: its own Linear+LayerNorm+tanh over the detached conv trunk
+next_action: online         # DMC-GB's TD target: the next action from online-encoder features

@@ -10,3 +10,6 @@ eval_episodes: 1            # one episode
 checkpoint_every_frames: 48 # checkpoint twice
 encoder_layers: 4           # conv layers
 feature_dim: 50             # encoder feature size
+critic_first: true          # DMC-GB's three costly SAC details, as budget=paper, so the tests run them
+actor_projection: own       # the actor's own projection of the conv trunk
+next_action: online         # the TD target's action from online-encoder features

@@ -7,13 +7,14 @@ One update (DMControl-GB's SAC schedule), :meth:`PixelSAC.update`:
 2. the loss (:class:`~torchrl_pqda.objectives.PAQCLoss`, a ``SACLoss``) reads those features, and so does every
    :class:`~torchrl_pqda.agents.AuxiliaryLoss` the agent was given (:meth:`PixelSAC.losses`);
 3. the critic optimiser steps the Q heads *and* the encoder every update; the actor and temperature step
-   every ``actor_update_freq`` updates, after the critic (``config.critic_first``, DMControl-GB's order); the
+   every ``actor_update_freq`` updates (after the critic's step with ``config.critic_first``, DMC-GB's order); the
    target Q heads (tau 0.01) and target encoder (tau 0.05) are soft-updated every ``target_update_freq``
    updates (:meth:`PixelSAC.step`).
 
-``SACConfig``'s defaults follow DMControl-GB's SAC (``src/algorithms/``): its init, the actor's log-std range and
-own projection of the conv trunk, the input scaling and trunk end, the update order; ``LEGACY_CONFIG`` holds the
-values before (SAC-AE/DrQ's), and ``next_action="online"`` DMC-GB's TD-target action (one more encoder pass).
+``SACConfig``'s defaults follow DMControl-GB's SAC (``src/algorithms/``) where that costs nothing: its init, the
+actor's log-std range, the input scaling and the trunk's end. Its other three details cost update time and are
+options (``critic_first``, ``actor_projection="own"``, ``next_action="online"``; ``budget=paper`` sets them).
+``LEGACY_CONFIG`` holds the values before (SAC-AE/DrQ's).
 
 Extension points, so that a method built on this agent composes rather than forks it:
 
@@ -113,9 +114,10 @@ class SACConfig:
     log_std_bounds: tuple[float, float] | None = (-10.0, 2.0)  # tanh-squashed log-std; None: softplus scale
     pixel_offset: float = 0.0  # encoder input: pixels / 255 + offset (DMC-GB 0; DrQ -0.5)
     last_conv_relu: bool = False  # a ReLU after the last conv (DrQ / SAC-AE); DMC-GB's trunk ends with the conv
-    critic_first: bool = True  # the actor loss is computed after the critic's step, with the stepped Q heads
-    actor_projection: Literal["own", "shared"] = "own"  # own: the actor's Linear+LayerNorm+tanh on the conv trunk
-    next_action: Literal["target", "online"] = "target"  # the TD target's next action: DMC-GB's "online" costs ~10%
+    # DMControl-GB's values of these three cost update time (results/bench/sac_details.md): budget=paper sets them
+    critic_first: bool = False  # True (DMC-GB): the actor loss is computed after the critic's step
+    actor_projection: Literal["shared", "own"] = "shared"  # own (DMC-GB): the actor's projection of the conv trunk
+    next_action: Literal["target", "online"] = "target"  # online (DMC-GB): the TD target's action, online encoder
 
 
 #: what checkpoints saved before these fields existed were trained with (issue 11 made DMC-GB's the defaults)
