@@ -11,10 +11,8 @@ One update (DMControl-GB's SAC schedule), :meth:`PixelSAC.update`:
    target Q heads (tau 0.01) and target encoder (tau 0.05) are soft-updated every ``target_update_freq``
    updates (:meth:`PixelSAC.step`).
 
-``SACConfig``'s defaults follow DMControl-GB's SAC (``src/algorithms/``) where that costs nothing: its init, the
-actor's log-std range, the input scaling and the trunk's end. Its other three details cost update time and are
-options (``critic_first``, ``actor_projection="own"``, ``next_action="online"``; ``budget=paper`` sets them).
-``LEGACY_CONFIG`` holds the values before (SAC-AE/DrQ's).
+``SACConfig`` follows DMControl-GB's SAC (``src/algorithms/``) where that costs nothing; its three costly details
+are options (``budget=paper`` sets them). ``LEGACY_CONFIG`` holds the values before (SAC-AE/DrQ's).
 
 Extension points, so that a method built on this agent composes rather than forks it:
 
@@ -30,9 +28,8 @@ Extension points, so that a method built on this agent composes rather than fork
 - :meth:`PixelSAC.losses` computes, :meth:`PixelSAC.step` applies; :attr:`PixelSAC.optimizers` lists every
   optimiser (the checkpoint saves them all by name).
 
-Precision (``config.precision``) is the encoder's: with ``bf16`` (or ``auto`` on hardware with native bf16) its
-convs compute in bf16 for the update, the collection policy and evaluation alike, since all three run it;
-the heads, losses, weights and optimiser states stay fp32 (:mod:`torchrl_pqda.precision` says why).
+Precision (``config.precision``) is the encoder's: with ``bf16`` its convs compute in bf16 in the update, the
+collection policy and evaluation; the rest stays fp32 (:mod:`torchrl_pqda.precision` says why).
 """
 
 from __future__ import annotations
