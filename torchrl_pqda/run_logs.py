@@ -14,10 +14,29 @@ import os
 from pathlib import Path
 
 __all__ = ["CONFIG_FILES", "find_episode_files", "find_runs", "read_episodes", "read_eval_curves",
-           "read_run_info", "truncate_csv_logs"]
+           "read_run_info", "read_scalars", "truncate_csv_logs"]
 
 #: Where a run's config may be, relative to its ``run_dir`` (the recipe's hydra output dir first).
 CONFIG_FILES = ("hydra/.hydra/config.yaml", ".hydra/config.yaml", "config.yaml")
+
+
+def read_scalars(run_dir: str | os.PathLike, group: str) -> dict[str, list[tuple[int, float]]]:
+    """``{name: [(frames, value), ...]}`` of every ``run_dir/scalars/<group>/<name>.csv`` (``train``, ``eval``).
+
+    Raises:
+        ValueError: a line is not ``frames,value``.
+    """
+    scalars = {}
+    for f in sorted((Path(run_dir) / "scalars" / group).glob("*.csv")):
+        points = []
+        for i, line in enumerate(f.read_text().split()):
+            try:
+                frames, value = line.split(",")
+                points.append((int(float(frames)), float(value)))
+            except ValueError:
+                raise ValueError(f"{str(f)!r} line {i + 1}: expected 'frames,value', got {line!r}") from None
+        scalars[f.stem] = points
+    return scalars
 
 
 def read_eval_curves(run_dir: str | os.PathLike) -> dict[str, list[tuple[int, float]]]:
@@ -26,20 +45,11 @@ def read_eval_curves(run_dir: str | os.PathLike) -> dict[str, list[tuple[int, fl
     Raises:
         FileNotFoundError: the run has no eval logs (not a csv-logged run, or it never evaluated).
     """
-    eval_dir = Path(run_dir) / "scalars" / "eval"
-    files = sorted(eval_dir.glob("return_*.csv"))
-    if not files:
+    curves = {name.removeprefix("return_"): points for name, points in read_scalars(run_dir, "eval").items()
+              if name.startswith("return_")}
+    if not curves:
+        eval_dir = Path(run_dir) / "scalars" / "eval"
         raise FileNotFoundError(f"No eval logs (return_<mode>.csv) under {str(eval_dir)!r}: is it a csv-logged run?")
-    curves = {}
-    for f in files:
-        points = []
-        for i, line in enumerate(f.read_text().split()):
-            try:
-                frames, value = line.split(",")
-                points.append((int(float(frames)), float(value)))
-            except ValueError:
-                raise ValueError(f"{str(f)!r} line {i + 1}: expected 'frames,value', got {line!r}") from None
-        curves[f.stem.removeprefix("return_")] = points
     return curves
 
 
