@@ -158,10 +158,11 @@ def test_resume_refuses_a_change_that_defines_the_run_naming_the_field(override,
 def test_resume_allows_the_budget_length_logging_and_eval_and_logs_them(caplog):
     with caplog.at_level(logging.WARNING, logger="torchrl_pqda.config_checks"):
         changed = check_resume(config(), config("budget.frames=160", "eval.episodes=3", "logger.log_every=7",
-                                                "buffer.prefetch=0", "checkpoint.every_frames=96"))
+                                                "buffer.prefetch=0", "checkpoint.every_frames=96", "precision=fp32",
+                                                "agent.channels_last=false", "threads=2"))
     assert {line.split(":")[0] for line in changed} == {
         "budget.frames", "collect.frames", "eval.episodes", "logger.log_every", "buffer.prefetch",
-        "checkpoint.every_frames"}
+        "checkpoint.every_frames", "precision", "agent.channels_last", "threads"}
     assert "collect.frames: 96 -> 160" in caplog.text
 
 
@@ -264,6 +265,7 @@ def test_runs_sharing_a_scratch_dir_own_a_subfolder_and_leave_nothing(tmp_path, 
     ("budget.frames=150", r"multiple of env.action_repeat=8 .*use 144 or 152"),
     ("agent.critic_lr=0", r"agent.critic_lr=0"),
     ("logger.backend=mlflow", r"logger.backend='mlflow': expected one of"),
+    ("precision=fp16", r"precision='fp16': expected one of \['fp32', 'bf16', 'auto'\]"),
 ])
 def test_bad_settings_fail_before_anything_is_built_naming_the_field(override, message):
     with pytest.raises(ConfigError, match=message):

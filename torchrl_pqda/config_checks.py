@@ -28,13 +28,14 @@ __all__ = ["SAFE_ON_RESUME", "ConfigError", "check_resume", "check_run_dir", "pr
 log = logging.getLogger(__name__)
 
 #: Fields (or ``prefix.`` groups) that may differ between a run and its resume: the budget's length and
-#: periods, evaluation, logging, checkpointing, the buffer's prefetch/scratch/capacity, threads and device.
+#: periods, evaluation, logging, checkpointing, the buffer's prefetch/scratch/capacity, threads, device and the
+#: encoder's compute settings (precision, layout, compile).
 #: Every other difference (algo, task, seed, network shape, learning rates, batch size, ...) is refused.
 SAFE_ON_RESUME = (
     "resume", "run_dir", "device", "threads", "precision", "checks.", "eval.", "logger.", "checkpoint.",
     "collect.frames", "budget.frames", "budget.eval_every_frames", "budget.eval_episodes",
     "budget.checkpoint_every_frames", "budget.buffer_capacity", "buffer.capacity", "buffer.prefetch",
-    "buffer.scratch_dir",
+    "buffer.scratch_dir", "agent.channels_last", "agent.compile",
 )
 
 
@@ -135,10 +136,12 @@ def validate_config(cfg: Any) -> None:
     from torchrl_pqda.envs.looks import looks_for
     from torchrl_pqda.envs.tasks import TASKS, task_family
     from torchrl_pqda.objectives.paqc import Consistency
+    from torchrl_pqda.precision import PRECISIONS
 
     f = _Fields(cfg)
     f.integer("seed", 0)
     f.integer("threads", 1, optional=True)
+    f.choice("precision", PRECISIONS)
     task = f.choice("env.task", TASKS)
     repeat = f.integer("env.action_repeat", 1)
     f.integer("env.frame_stack", 1)
