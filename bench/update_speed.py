@@ -22,8 +22,10 @@ import argparse
 import functools
 import json
 import os
+import shutil
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -122,7 +124,8 @@ def pipeline(algo: str, setting: dict, warm: int, device: torch.device):
                                            f"agent.channels_last={setting['channels_last']}"])
     env = make_train_env(cfg)
     agent = make_agent(cfg, env, device)
-    buffer = make_buffer(cfg)
+    scratch = tempfile.mkdtemp(prefix="update_speed-")  # one memmap folder per pipeline
+    buffer = make_buffer(cfg, scratch_dir=scratch)
     collector = Collector(env, agent.policy, frames_per_batch=1, total_frames=-1, init_random_frames=warm,
                           device=device, auto_register_policy_transforms=False)
     batches = iter(collector)
@@ -133,7 +136,10 @@ def pipeline(algo: str, setting: dict, warm: int, device: torch.device):
         for _ in range(n):
             buffer.extend(select_stored(next(batches)).cpu())
             agent.update(buffer.sample().to(device))
-    return steps, collector, cfg.env.action_repeat
+    def close() -> None:
+        collector.shutdown()
+        shutil.rmtree(scratch, ignore_errors=True)
+    return steps, close, cfg.env.action_repeat
 
 
 def end_to_end(algo: str, settings: dict[str, dict], steps: int, chunk: int, device: torch.device):
@@ -149,8 +155,8 @@ def end_to_end(algo: str, settings: dict[str, dict], steps: int, chunk: int, dev
             if r:
                 times[name].append((time.perf_counter() - t0) / chunk)
     torch.set_num_threads(default_threads)
-    for _, collector, _ in pipes.values():
-        collector.shutdown()
+    for _, close, _ in pipes.values():
+        close()
     repeat = next(iter(pipes.values()))[2]
     return {name: statistics.median(v) for name, v in times.items()}, repeat
 
