@@ -11,7 +11,7 @@ PY := $(VENV)/bin/python
 export MALLOC_MMAP_THRESHOLD_ ?= 4000000000
 STAMP := $(VENV)/.installed
 ARGS ?=
-# make eval-cvdmc: checkpoints (a glob; several seeds), DMC-GB data root (video_easy/, video_hard/, color_*.pt;
+# make eval-cvdmc: checkpoints or exported policies (a glob; several seeds), DMC-GB data root (video_easy/, video_hard/, color_*.pt;
 # empty: the embedded defaults) or a folder per part, episodes per mode (DMC-GB: 100), modes, output
 CKPT ?= runs/*/checkpoint.pt
 DMCGB_ROOT ?=

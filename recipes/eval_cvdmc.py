@@ -1,6 +1,7 @@
 """Evaluate checkpoints over DMControl-GB's modes and the CVDMC grid (the paper's Tables 1 and 3).
 
-Each checkpoint (one per training seed) is evaluated with the deterministic policy for ``--episodes`` episodes per
+``--ckpt`` takes agent checkpoints (``<run_dir>/checkpoint.pt``) and exported policies
+(``recipes/export_policy.py``: encoder and actor only) alike. Each checkpoint (one per training seed) is evaluated with the deterministic policy for ``--episodes`` episodes per
 mode (DMC-GB's final evaluation: 100) on a test env seeded with train seed + 42 (DMC-GB). Each video level shows
 its own clip set, walked in order (one clip per episode): DMC-GB's data root (``--dmcgb-root``: ``video_easy/``,
 ``video_hard/``, ``color_easy.pt``, ``color_hard.pt``; ``make data`` fetches it), a folder per level
@@ -13,6 +14,8 @@ Usage:
     python recipes/eval_cvdmc.py --ckpt runs/walker/seed*/final.pt --dmcgb-root ../shared/data/dmcgb \
         --out results/eval/walker
     python recipes/eval_cvdmc.py --ckpt a.pt --modes train,cvdmc --episodes 2 --max-steps 20  # smoke
+    python recipes/eval_cvdmc.py --ckpt results/policies/cartpole-swingup/pqda-s0.pt --episodes 10 \
+        --dmcgb-root ../shared/data/dmcgb --out results/eval/pqda-s0   # a published policy
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ DEFAULT_MODES = ",".join(("train", *DMCGB_MODES, *CVDMC_MODES))
 
 def main(argv: list[str] | None = None) -> list[dict]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--ckpt", nargs="+", required=True, help="checkpoint files or globs (one per training seed)")
+    p.add_argument("--ckpt", nargs="+", required=True, help="checkpoints or exported policy files, or globs (one per training seed)")
     p.add_argument("--modes", default=DEFAULT_MODES, help="comma-separated modes or groups (dmcgb, cvdmc, all)")
     p.add_argument("--episodes", type=int, default=100, help="episodes per mode and checkpoint (DMC-GB: 100)")
     p.add_argument("--dmcgb-root", default=None,

@@ -8,7 +8,10 @@
   the loop's counters and every RNG state a resumed run draws from (torch, numpy, python, CUDA, the
   generators of the buffer's sampling-time transforms, the prefetcher's batch position), beside the replay
   buffer of the same generation at ``run_dir/buffer-<generation>/`` (its ``dumps``). The pair changes
-  atomically: see :func:`save_run`.
+  atomically: see :func:`save_run`. It records the git commit of the code that wrote it (``"code"``).
+- **Exported policy** (:func:`~torchrl_pqda.policy_export.export_policy` writes it; :func:`load_policy` reads it
+  as it reads a checkpoint): the config, action bounds and input shape of an agent checkpoint, with the weights
+  of its policy alone (``"policy"``, encoder and actor) in place of ``"agent"``.
 """
 
 from __future__ import annotations
@@ -26,10 +29,13 @@ from tensordict.nn import TensorDictModule
 from torchrl.data import Bounded
 
 from torchrl_pqda.agents.pixel_sac import LEGACY_CONFIG, PixelSAC, SACConfig
+from torchrl_pqda.code_version import code_version
 from torchrl_pqda.data.prefetch import sampling_generators
 from torchrl_pqda.precision import Precision
 
 __all__ = [
+    "build_agent",
+    "is_exported_policy",
     "load_agent",
     "load_policy",
     "load_run",
@@ -50,6 +56,9 @@ GENERATION_FILE = "generation.json"  # inside a buffer folder: the generation it
 EVALUATED = "evaluated.json"  # the frames of the last finished evaluation (record_evaluation)
 #: what every agent checkpoint holds (:func:`save_agent_checkpoint`)
 CHECKPOINT_KEYS = ("cfg", "sac_config", "action_low", "action_high", "in_channels", "image_size", "agent")
+POLICY_FORMAT = "torchrl_pqda.policy"  # the "format" of an exported policy file
+#: what every exported policy holds: what rebuilds the policy, its weights, and the weights it leaves out
+POLICY_KEYS = (*CHECKPOINT_KEYS[:-1], "format", "version", "policy", "dropped")
 
 
 # ------------------------------------------------------------------------------------------- agent checkpoints
@@ -115,11 +124,33 @@ def read_checkpoint(path: str | Path, map_location: torch.device | str = "cpu") 
     except Exception as err:  # torch raises RuntimeError, EOFError, UnpicklingError, ... by the way a file is bad
         raise ValueError(f"checkpoint {str(path)!r} cannot be read ({type(err).__name__}: {err}); it is truncated, "
                          "corrupted or not a torch file.") from err
+    if is_exported_policy(ckpt):
+        missing = [k for k in POLICY_KEYS if k not in ckpt]
+        if missing:
+            raise ValueError(f"{str(path)!r} is an exported policy file but lacks {missing}: truncated or damaged.")
+        return ckpt
     missing = [k for k in CHECKPOINT_KEYS if not isinstance(ckpt, dict) or k not in ckpt]
     if missing:
         raise ValueError(f"{str(path)!r} is a torch file but not a checkpoint of recipes/pqda_sac.py "
-                         f"(save_agent_checkpoint): it lacks {missing}.")
+                         f"(save_agent_checkpoint) nor an exported policy: it lacks {missing}.")
     return ckpt
+
+
+def is_exported_policy(ckpt: object) -> bool:
+    """Whether what :func:`read_checkpoint` read is an exported policy (encoder and actor only)."""
+    return isinstance(ckpt, dict) and ckpt.get("format") == POLICY_FORMAT
+
+
+def build_agent(ckpt: dict, device: torch.device | str = "cpu", precision: Precision | None = None) -> PixelSAC:
+    """A freshly initialised :class:`~torchrl_pqda.agents.PixelSAC` of the shape a checkpoint (or an exported
+    policy) describes, on ``device``; the method's parts (SODA, SGQN, ...) are not composed."""
+    return PixelSAC(
+        spec_from_bounds(ckpt["action_low"], ckpt["action_high"]),
+        in_channels=ckpt["in_channels"],
+        image_size=ckpt["image_size"],
+        # fields the checkpoint lacks (it predates them): what it was trained with
+        config=SACConfig(**{**LEGACY_CONFIG, **ckpt["sac_config"], **({"precision": precision} if precision else {})}),
+    ).to(device)
 
 
 def load_agent(
@@ -133,14 +164,11 @@ def load_agent(
     from torchrl_pqda.factories import compose_method
 
     ckpt = read_checkpoint(path, map_location=device)
-    agent = PixelSAC(
-        spec_from_bounds(ckpt["action_low"], ckpt["action_high"]),
-        in_channels=ckpt["in_channels"],
-        image_size=ckpt["image_size"],
-        # fields the checkpoint lacks (it predates them): what it was trained with
-        config=SACConfig(**{**LEGACY_CONFIG, **ckpt["sac_config"], **({"precision": precision} if precision else {})}),
-    )
-    agent = compose_method(agent, ckpt["cfg"]).to(device)  # the method's views and terms (SODA, SGQN), if any
+    if is_exported_policy(ckpt):
+        raise ValueError(f"{str(path)!r} is an exported policy (encoder and actor only): it rebuilds the policy "
+                         "(load_policy, recipes/eval_cvdmc.py), not the agent; resume or fine-tune from the run's "
+                         "checkpoint.pt.")
+    agent = compose_method(build_agent(ckpt, precision=precision), ckpt["cfg"]).to(device)  # SODA's, SGQN's parts
     load_agent_state(agent, ckpt["agent"])
     return agent, ckpt["cfg"], ckpt
 
@@ -148,13 +176,26 @@ def load_agent(
 def load_policy(
     path: str | Path, device: torch.device | str = "cpu", precision: Precision | None = None
 ) -> tuple[TensorDictModule, dict]:
-    """The policy (``"pixels"`` -> ``"action"``) and training config stored in a recipe checkpoint.
+    """The policy (``"pixels"`` -> ``"action"``) and training config stored in a recipe checkpoint or an exported
+    policy file (:func:`~torchrl_pqda.policy_export.export_policy`).
 
     Run it under ``set_exploration_type(ExplorationType.DETERMINISTIC)`` for the mean action. ``precision``: as
-    for :func:`load_agent`.
+    for :func:`load_agent`. An exported policy's weights (bf16 or fp32) are cast to the policy's own dtypes.
+
+    Raises:
+        ValueError: an exported policy's weights do not fit the policy its config builds (names the keys).
     """
-    agent, cfg, _ = load_agent(path, device, precision)
-    return agent.policy.eval(), cfg
+    ckpt = read_checkpoint(path, map_location=device)
+    if not is_exported_policy(ckpt):
+        agent, cfg, _ = load_agent(path, device, precision)
+        return agent.policy.eval(), cfg
+    policy = build_agent(ckpt, device, precision).policy
+    result = policy.load_state_dict(ckpt["policy"], strict=False)  # copies cast bf16 weights up
+    if result.unexpected_keys or set(result.missing_keys) != set(ckpt["dropped"]):
+        raise ValueError(f"exported policy {str(path)!r} does not fit the policy its config builds: unexpected "
+                         f"{result.unexpected_keys}, missing {sorted(set(result.missing_keys) - set(ckpt['dropped']))}"
+                         f" (left out on export, never read: {ckpt['dropped']}).")
+    return policy.eval(), ckpt["cfg"]
 
 
 # ------------------------------------------------------------------------------------------------- RNG states
@@ -236,6 +277,7 @@ def save_run(run_dir: Path, agent: PixelSAC, cfg: dict, counters: dict, replay_b
     tmp = run_dir / f"{CHECKPOINT}.tmp"
     rng = {**rng_state(), "sampling": [g.get_state() for g in sampling_generators(replay_buffer)]}
     extra = {"counters": counters, "rng": rng, "generation": generation, "buffer_dir": buffer_name,
+             "code": code_version(),  # the commit (and whether it was dirty) of the code writing this checkpoint
              "has_buffer": buffer_name is not None,
              "prefetcher": None if prefetcher is None else prefetcher.state_dict()}
     save_agent_checkpoint(tmp, agent, cfg, extra=extra)
