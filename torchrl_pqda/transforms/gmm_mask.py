@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Literal
 
-import numpy as np
+import cv2
 import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
@@ -242,16 +242,20 @@ class GMMMaskTransform(Transform):
             self._seen = [0] * n
             self._last_mask = torch.ones(n, 1, h, w, dtype=torch.uint8)
         todo = range(n) if rows is None else rows.reshape(-1).nonzero().flatten().tolist()
-        frames = flat.detach().cpu().permute(0, 2, 3, 1).contiguous().numpy()  # [N, H, W, C] for OpenCV
+        frames = flat.detach().cpu().numpy()
+        last = self._last_mask.numpy()  # shares memory with the tensor
         for i in todo:
             if self._models[i] is None:
                 self._models[i] = self._new_model()
                 self._seen[i] = 0
-            mask = self._models[i].apply(frames[i])  # eq. 1 (see mask_models/)
+            # [H, W, C] for OpenCV: cv2.merge interleaves the planes several times faster than a torch permute
+            frame = cv2.merge(tuple(frames[i])) if c > 1 else frames[i, 0, :, :, None]
             self._seen[i] += 1
             if self._seen[i] <= self.warmup_frames and self.warmup_mask != "model":
-                mask = np.full_like(mask, 1 if self.warmup_mask == "foreground" else 0)
-            self._last_mask[i, 0] = torch.from_numpy(mask)
+                self._models[i].apply(frame)
+                last[i, 0] = 1 if self.warmup_mask == "foreground" else 0
+            else:
+                last[i, 0] = self._models[i].apply(frame)  # eq. 1 (see mask_models/)
         return self._last_mask.clone().reshape(*batch, 1, h, w).to(pixels.device)
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:

@@ -7,39 +7,27 @@ from typing import ClassVar
 import cv2
 import numpy as np
 
-__all__ = ["ColourChangeModel", "fill_holes", "otsu_threshold"]
+__all__ = ["ColourChangeModel", "fill_holes", "otsu_split"]
 
 
-def otsu_threshold(values: np.ndarray, weights: np.ndarray, bins: int = 64) -> float:
-    """Otsu's threshold of ``values`` in ``[0, 1]`` weighted by ``weights``: the cut maximising between-class variance.
-
-    Returns the upper edge of the last bin of the low class, so ``values > threshold`` is the high class.
+def otsu_split(levels: np.ndarray) -> np.ndarray:
+    """Otsu's split of a uint8 image: 1 where a pixel is above the cut maximising between-class variance.
 
     Examples:
         >>> import numpy as np
-        >>> values = np.array([0.01, 0.02, 0.6, 0.7])
-        >>> t = otsu_threshold(values, np.array([90.0, 5.0, 3.0, 2.0]))
-        >>> bool(0.02 < t < 0.6)
-        True
+        >>> levels = np.array([[1, 1, 2, 40], [1, 2, 45, 1]], np.uint8)
+        >>> otsu_split(levels).tolist()
+        [[0, 0, 0, 1], [0, 0, 1, 0]]
     """
-    idx = np.minimum((values * bins).astype(np.int64), bins - 1)
-    hist = np.bincount(idx, weights=weights, minlength=bins)
-    mids = (np.arange(bins) + 0.5) / bins
-    w0 = np.cumsum(hist)
-    total = w0[-1]
-    if total <= 0:
-        return 1.0 / bins
-    m0 = np.cumsum(hist * mids)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        between = (m0[-1] * w0 / total - m0) ** 2 / (w0 * (total - w0))
-    between[~np.isfinite(between)] = 0.0
-    return (int(np.argmax(between)) + 1) / bins
+    return cv2.threshold(levels, 0, 1, cv2.THRESH_BINARY | cv2.THRESH_OTSU)[1]
 
 
 def fill_holes(mask: np.ndarray, max_area: int) -> np.ndarray:
     """Marks foreground the background regions of ``mask`` enclosed by foreground, up to ``max_area`` pixels each.
 
-    A region is enclosed when it does not touch the frame's border (4-connected regions).
+    A region is enclosed when it does not touch the frame's border (4-connected regions). One flood fill from
+    the border finds every enclosed pixel; the regions are labelled only when they are more than ``max_area``
+    pixels together (some region may then be too large to fill).
 
     Examples:
         >>> import numpy as np
@@ -51,14 +39,20 @@ def fill_holes(mask: np.ndarray, max_area: int) -> np.ndarray:
     """
     if max_area <= 0:
         return mask
-    _, labels, stats, _ = cv2.connectedComponentsWithStats(1 - mask, connectivity=4)
-    h, w = mask.shape
-    x, y, bw, bh, area = (stats[:, i] for i in range(5))
-    enclosed = (x > 0) & (y > 0) & (x + bw < w) & (y + bh < h) & (area <= max_area)
-    enclosed[0] = False  # label 0: the mask's own foreground pixels
-    if not enclosed.any():
+    # The background, with a background ring around the frame: flooding from the ring reaches every
+    # background pixel connected to the border; what is left is enclosed.
+    enclosed = cv2.copyMakeBorder(1 - mask, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=1)
+    cv2.floodFill(enclosed, None, (0, 0), 0, flags=4)
+    enclosed = enclosed[1:-1, 1:-1]
+    area = cv2.countNonZero(enclosed)
+    if area == 0:
         return mask
-    return np.where(enclosed[labels], 1, mask).astype(np.uint8)
+    if area > max_area:  # label the enclosed regions, keep the small ones
+        _, labels, stats, _ = cv2.connectedComponentsWithStats(enclosed, connectivity=4)
+        small = stats[:, cv2.CC_STAT_AREA] <= max_area
+        small[0] = False  # label 0: not enclosed
+        enclosed = small.astype(np.uint8)[labels]
+    return mask | enclosed
 
 
 class ColourChangeModel:
@@ -78,9 +72,8 @@ class ColourChangeModel:
        and a white table differ) the model counts the pixels seen and the pixels changed, over every frame it
        was fed, episodes included. The counts are pooled with the neighbouring chromaticity bins (3x3) and a
        frame in which fewer than ``min_changed`` of the pixels changed is not counted (a still scene says
-       nothing about colours). A colour's *change rate* is changed / seen; a frame's pixels are split by Otsu's
-       threshold on their colours' rates (weighted by how many pixels of the frame have each colour), and the
-       high side is the mask. Enclosed background holes up to ``max_hole`` of the frame are then filled (a
+       nothing about colours). A colour's *change rate* is changed / seen, in 64 levels; a frame's pixels are split by
+       Otsu's threshold on their colours' rate levels, and the high side is the mask. Enclosed background holes up to ``max_hole`` of the frame are then filled (a
        hinge cap that never moves, inside a moving part).
 
     Why across episodes: an object re-placed at each reset but still within an episode (a reach target, a box)
@@ -111,6 +104,7 @@ class ColourChangeModel:
 
     _CHROMA = 32  # chromaticity bins per axis
     _SCALE = 1.5  # chromaticity in [0, 2/3) fills the bins; more saturated colours share the last bin
+    _RATE_LEVELS = 64  # change rates are split in this many levels for Otsu's threshold
     _LUTS: ClassVar[dict[int, np.ndarray]] = {}  # levels -> colour bin of every 6-bit-per-channel colour, built once
 
     def __init__(
@@ -135,9 +129,8 @@ class ColourChangeModel:
         self.change_threshold, self.levels, self.step, self.mean_frames = change_threshold, levels, step, mean_frames
         self.min_changed, self.max_hole = min_changed, max_hole
         self._lut = self._colour_lut(levels)
-        n = self._CHROMA * self._CHROMA * levels
-        self._seen = np.zeros(n, np.float32)  # pixels of each colour bin seen (in counted frames)
-        self._changed = np.zeros(n, np.float32)  # of which had changed from their pixel's background
+        # per colour bin: pixels seen (in counted frames), and of those, pixels changed from their background
+        self._counts = np.zeros((self._CHROMA * self._CHROMA * levels, 2), np.float32)
         self._background: np.ndarray | None = None  # [H, W, 3] float32
         self._frames = 0
 
@@ -152,8 +145,9 @@ class ColourChangeModel:
             r = np.minimum((rgb[..., 0] * scale).astype(np.int32), cls._CHROMA - 1)
             b = np.minimum((rgb[..., 2] * scale).astype(np.int32), cls._CHROMA - 1)
             level = np.minimum((rgb.max(-1) / 256.0 * levels).astype(np.int32), levels - 1)
-            # bin index (r, b, level), level fastest: the counts reshape to a [32, 32, levels] image
-            cls._LUTS[levels] = ((r * cls._CHROMA + b) * levels + level).astype(np.int16).ravel()
+            # bin index (r, b, level), level fastest: the counts reshape to a [32, 32, levels] image; intp, as
+            # numpy indexes and counts with it (an int16 table costs a conversion per use)
+            cls._LUTS[levels] = ((r * cls._CHROMA + b) * levels + level).astype(np.intp).ravel()
         return cls._LUTS[levels]
 
     def _bins(self, frame: np.ndarray) -> np.ndarray:
@@ -162,35 +156,37 @@ class ColourChangeModel:
         v = cv2.cvtColor(frame, cv2.COLOR_RGB2RGBA).view("<u4")[..., 0]
         return self._lut[((v >> 2) & 0x3F) | ((v >> 4) & 0xFC0) | ((v >> 6) & 0x3F000)]
 
-    def _update_background(self, f: np.ndarray) -> None:
+    def _changed(self, frame: np.ndarray) -> np.ndarray:
+        """Pixels that differ from the background by more than the threshold; then updates the background."""
+        f = frame.astype(np.float32)
+        bg = self._background
+        if bg is None:
+            bg = self._background = f.copy()
+        diff = cv2.absdiff(f, bg)
+        changed = np.maximum(np.maximum(diff[..., 0], diff[..., 1]), diff[..., 2]) > self.change_threshold
         self._frames += 1
-        if self._frames <= self.mean_frames:
-            self._background += (f - self._background) / self._frames
-        else:
-            self._background += np.clip(f - self._background, -self.step, self.step)
+        if self._frames <= self.mean_frames:  # running mean
+            bg += (f - bg) / self._frames
+        else:  # approximate median: bg + clip(f - bg, -step, step)
+            np.minimum(np.maximum(f, bg - self.step, out=f), bg + self.step, out=bg)
+        return changed
 
     def _rates(self) -> np.ndarray:
-        side = (self._CHROMA, self._CHROMA, self.levels)
-        box = {"ksize": (3, 3), "borderType": cv2.BORDER_CONSTANT}
-        seen = cv2.blur(self._seen.reshape(side), **box).ravel()
-        changed = cv2.blur(self._changed.reshape(side), **box).ravel()
-        return changed / np.maximum(seen, 1e-6)
+        """Each colour bin's change rate (counts pooled over 3x3 chromaticity bins), in 64 uint8 levels."""
+        side = (self._CHROMA, self._CHROMA, 2 * self.levels)
+        counts = cv2.blur(self._counts.reshape(side), (3, 3), borderType=cv2.BORDER_CONSTANT).reshape(-1, 2)
+        rate = counts[:, 1] / np.maximum(counts[:, 0], 1e-6)
+        return np.minimum(rate * self._RATE_LEVELS, self._RATE_LEVELS - 1).astype(np.uint8)
 
     def apply(self, frame: np.ndarray) -> np.ndarray:
         """Feeds one ``[H, W, 3]`` uint8 frame to the model and returns its ``[H, W]`` uint8 {0, 1} mask."""
         if frame.ndim != 3 or frame.shape[-1] != 3:
             raise ValueError(f"ColourChangeModel needs [H, W, 3] RGB frames, got shape {frame.shape}.")
-        f = frame.astype(np.float32)
-        if self._background is None:
-            self._background = f.copy()
-        diff = cv2.absdiff(f, self._background)
-        changed = np.maximum(np.maximum(diff[..., 0], diff[..., 1]), diff[..., 2]) > self.change_threshold
-        self._update_background(f)
+        changed = self._changed(frame)
         bins = self._bins(frame)
-        here = np.bincount(bins.ravel(), minlength=self._seen.size).astype(np.float32)
-        if changed.sum() >= self.min_changed * changed.size:
-            self._seen += here
-            self._changed += np.bincount(bins[changed], minlength=self._seen.size)
-        rate = self._rates()
-        mask = (rate > otsu_threshold(rate, here)).astype(np.uint8)[bins]
+        if np.count_nonzero(changed) >= self.min_changed * changed.size:
+            n = self._counts.shape[0]
+            self._counts[:, 0] += np.bincount(bins.ravel(), minlength=n)
+            self._counts[:, 1] += np.bincount(bins[changed], minlength=n)
+        mask = otsu_split(self._rates()[bins])  # Otsu over the frame's pixels, by their colour's rate
         return fill_holes(mask, int(self.max_hole * mask.size))
