@@ -1,5 +1,5 @@
 # SODA (Hansen & Wang 2021; DMC-GB src/algorithms/soda.py): SAC on shifted frames plus a BYOL-style consistency
-# between the clean frames and the overlay of a second crop, every 2 updates, on a 256-row batch
+# between the clean frames and the overlay of a second crop, every 2 updates, on twice SAC's batch (256)
 name: soda
 mask: none
 shift: true
@@ -7,5 +7,5 @@ augment: [shifted, overlay_shifted]  # pixels_aug = overlay(an independent shift
 consistency: none     # SODA regularises the encoder, not the critic
 lmbda: 0.0
 method: soda          # method.kinds.soda: the projection/prediction heads and their loss
-batch_size: 256       # soda_batch_size: the buffer batch SODA's term reads
+batch_size: ${pqda.mul:2,${budget.batch_size}}  # the buffer batch SODA's term reads: soda_batch_size 256 at DMC-GB's 128
 sac_batch_size: ${budget.batch_size}  # the SAC loss trains on the first rows (DMC-GB: 128)
