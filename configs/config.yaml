@@ -136,17 +136,19 @@ method:
     soda:                   # SODA (agents/soda.py); DMC-GB src/arguments.py
       _target_: torchrl_pqda.agents.soda.add_soda
       projection_dim: 100   # projection_dim
-      lr: 1e-3              # aux_lr (Adam of the projection and predictor)
+      lr: 1e-3              # aux_lr (Adam of SODA's objective)
       beta: 0.9             # aux_beta
       every: 2              # aux_update_freq
       tau: 0.005            # soda_tau: momentum of the target projection encoder
+      separate: true        # stepped apart after SAC's step, its Adam over heads and shared trunk (soda_optimizer)
     sgqn:                   # SGQN (agents/sgqn.py); SuReLI/SGQN DMC/src/arguments.py, DMC/scripts/sgsac.sh
       _target_: torchrl_pqda.agents.sgqn.add_sgqn
       quantile: 0.98        # sgqn_quantile (the scripts'; argparse default 0.9)
       mask: ${oc.select:algo.sgqn_mask,attribution}  # attribution (SGQN) or buffer (the stored GMM mask: sgqn_gmm)
-      lr: 3e-4              # aux_lr (Adam of the attribution decoder)
+      lr: 3e-4              # aux_lr (Adam of the attribution prediction)
       beta: 0.9             # aux_beta
       every: 2              # aux_update_freq
+      separate: true        # stepped apart after SAC's step on a recomputed mask, its Adam over decoder and encoder
       seed: ${seed}         # the masked view's fill value
     smg:                    # SMG (agents/smg.py); DinoMini00/SMG src/arguments.py, scripts/smg.sh (walker-walk)
       _target_: torchrl_pqda.agents.smg.add_smg

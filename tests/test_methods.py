@@ -43,7 +43,7 @@ def hit(params):
     return any(p.grad is not None and p.grad.abs().sum() > 0 for p in params)
 
 
-def routes(a, out, key):
+def routes(a, out, key, heads):
     for p in a.parameters():
         p.grad = None
     out[key].backward(retain_graph=True)
@@ -52,9 +52,12 @@ def routes(a, out, key):
         "encoder_head": hit(a.encoder.module.head.parameters()),
         "q": hit(a.loss.qvalue_network_params.values(True, True)),
         "actor": hit(a.loss.actor_network_params.values(True, True)),
-        "own": {name: hit(o.param_groups[0]["params"]) for name, o in a.optimizers.items()
-                if name.endswith("_optim") and name not in ("critic_optim", "actor_optim", "alpha_optim")},
+        "method_heads": hit(heads),
     }
+
+
+def stepped(a, name):
+    return {id(p) for g in a.optimizers[name].param_groups for p in g["params"]}
 
 
 def test_soda_runs_on_every_row_and_sac_on_the_first_rows_every_other_update():
@@ -75,11 +78,18 @@ def test_soda_runs_on_every_row_and_sac_on_the_first_rows_every_other_update():
 
 def test_soda_route_in_the_agent_trunk_and_its_heads_only():
     a = agent(views={"pixels": "feature"})
-    add_soda(a, projection_dim=8, every=1)
-    soda_params = {id(p) for p in a.optimizers["soda_optim"].param_groups[0]["params"]}
-    assert soda_params.isdisjoint(id(p) for p in a.encoder.parameters())  # the trunk is the critic's to step
-    r = routes(a, a.losses(batch()), "loss_soda")
-    assert r == {"convs": True, "encoder_head": False, "q": False, "actor": False, "own": {"soda_optim": True}}
+    soda = add_soda(a, projection_dim=8, every=1)
+    projection = [p for p in soda.encoder_network_params["1"].values(True, True) if isinstance(p, nn.Parameter)]
+    heads = [*projection, *soda.predictor.parameters()]  # (the projection's BatchNorm statistics are buffers)
+    # stepped apart, as the reference's soda_optimizer: its heads and the shared trunk, not the encoder's head
+    assert "loss_soda" not in a.losses(batch()).keys() and a.auxiliaries["soda"].separate
+    assert {id(p) for p in [*heads, *a.encoder.module.convs.parameters()]} == stepped(a, "soda_optim")
+    r = routes(a, a.auxiliaries["soda"](batch()), "loss_soda", heads)
+    assert r == {"convs": True, "encoder_head": False, "q": False, "actor": False, "method_heads": True}
+    coupled = agent(views={"pixels": "feature"})  # separate=False: a term of the critic's objective
+    soda = add_soda(coupled, projection_dim=8, every=1, separate=False)
+    assert "loss_soda" in coupled.losses(batch()).keys()
+    assert stepped(coupled, "soda_optim").isdisjoint(id(p) for p in coupled.encoder.parameters())
 
 
 def test_sgqn_masks_with_the_current_critic_and_routes_each_term():
@@ -93,11 +103,25 @@ def test_sgqn_masks_with_the_current_critic_and_routes_each_term():
     keep = td["attribution_mask"].bool().repeat_interleave(3, dim=1)
     assert torch.equal(td["pixels_masked"][keep], td["pixels"][keep])
     assert (td["pixels_masked"][~keep] == td["pixels_masked"][~keep][0]).all()
-    assert {"loss_paqc", "loss_attribution"} <= set(out.keys())
-    r = routes(a, out, "loss_attribution")
-    assert r == {"convs": True, "encoder_head": True, "q": False, "actor": False, "own": {"sgqn_optim": True}}
-    r = routes(a, out, "loss_paqc")
-    assert r == {"convs": True, "encoder_head": True, "q": True, "actor": False, "own": {"sgqn_optim": False}}
+    assert "loss_paqc" in out.keys() and "loss_attribution" not in out.keys()  # the prediction is stepped apart
+    decoder = list(a.auxiliaries["sgqn"].loss.prediction.decoder.parameters())
+    assert {id(p) for p in [*decoder, *a.encoder.parameters()]} == stepped(a, "sgqn_optim")  # aux_optimizer's
+    r = routes(a, out, "loss_paqc", decoder)
+    assert r == {"convs": True, "encoder_head": True, "q": True, "actor": False, "method_heads": False}
+    before = td["attribution_mask"].clone()
+    r = routes(a, a.auxiliaries["sgqn"](td), "loss_attribution", decoder)
+    assert r == {"convs": True, "encoder_head": True, "q": False, "actor": False, "method_heads": True}
+    assert torch.equal(td["attribution_mask"], before)  # its target is recomputed beside, not over, the view's mask
+
+
+def test_sgqn_attributes_before_the_critic_step_and_again_after_it():
+    a = agent(consistency="q_orig", detach_clean_q=False, views=SGQN_VIEWS)
+    add_sgqn(a, every=2, seed=0)
+    calls = []
+    a.update_views["attribution"].register_forward_hook(lambda m, i, o: calls.append(int(a.num_updates)))
+    metrics = [a.update(batch(seed=s)) for s in (0, 1)]
+    assert calls == [1, 2, 2]  # the view every update; the prediction's target after the step, every 2nd
+    assert "loss_attribution" not in metrics[0] and "loss_attribution" in metrics[1]
 
 
 def test_sgqn_gmm_reads_the_buffer_mask_and_computes_no_attribution():

@@ -11,8 +11,11 @@ Per update (SuReLI/SGQN's ``SGSAC.update``):
 2. **Q-consistency**: the agent's :class:`~torchrl_pqda.objectives.PAQCLoss` on that view. SGQN's own term is
    ``consistency="q_orig"``, ``detach_clean_q=False`` (the ``sgqn`` preset); ``consistency="paqc"`` is the
    paper's SGQN w/ PAQC (Table 5, ``sgqn_paqc``);
-3. **attribution prediction** (an auxiliary term, every ``every`` updates): the decoder on the critic's encoder
-   predicts the mask from the overlay-augmented frames (``pixels_overlay``, written at sampling).
+3. **attribution prediction** (every ``every`` updates, stepped apart after the agent's step, as the reference's
+   ``update_aux``: ``AuxiliaryLoss(separate=True)``): the decoder on the critic's encoder predicts, from the
+   overlay-augmented frames (``pixels_overlay``, written at sampling), the attribution mask recomputed with the
+   critic as it is after its step; its Adam steps the decoder *and the shared encoder* (the reference's
+   ``aux_optimizer`` over ``attribution_predictor.parameters()``).
 
 ``mask="buffer"`` replaces the attribution mask by the GMM mask cached in the buffer (``"mask"``) in both the
 view and the prediction target: the paper's SGQN w/ GMM-Mask (Tables 5, 6, ``sgqn_gmm``); no attribution is
@@ -20,11 +23,9 @@ computed then.
 
 Defaults are SuReLI/SGQN's ``DMC/src/arguments.py`` and ``DMC/scripts/sgsac.sh``: ``sgqn_quantile`` 0.98 (the
 script's, for cartpole; DinoMini00/SMG's ``scripts/sgsac.sh`` uses 0.98 for walker; argparse default 0.9),
-``aux_lr`` 3e-4, ``aux_beta`` 0.9, ``aux_update_freq`` 2. How it differs from the reference, by construction of
-the agent: the mask is computed once per update, before the critic step (the reference computes it again after
-that step for the prediction target); the prediction loss joins the one backward of the update, so the shared
-encoder is stepped by the critic's Adam on the summed gradient (the reference steps it again with the auxiliary
-Adam at ``aux_lr``); only the decoder has the auxiliary Adam.
+``aux_lr`` 3e-4, ``aux_beta`` 0.9, ``aux_update_freq`` 2. ``separate=False`` makes the prediction a term of the
+critic's objective instead (one backward, its target the mask of the update's view, the decoder alone on the
+auxiliary Adam): cheaper, not the reference.
 """
 
 from __future__ import annotations
@@ -33,7 +34,9 @@ from collections.abc import Callable
 from typing import Literal
 
 import torch
+from tensordict import TensorDictBase
 from tensordict.nn.common import NestedKey
+from torch import nn
 
 from torchrl_pqda.agents.auxiliary import AuxiliaryLoss
 from torchrl_pqda.agents.pixel_sac import PixelSAC
@@ -43,7 +46,7 @@ from torchrl_pqda.objectives.attribution import AttributionMask
 from torchrl_pqda.objectives.sgqn import SGQNAttributionLoss
 from torchrl_pqda.transforms.sgqn_view import SGQNMaskedView
 
-__all__ = ["add_sgqn", "critic_q"]
+__all__ = ["PostStepTarget", "add_sgqn", "critic_q"]
 
 
 def critic_q(agent: PixelSAC, head: int = 0) -> Callable[[torch.Tensor, torch.Tensor], torch.Tensor]:
@@ -69,6 +72,19 @@ def critic_q(agent: PixelSAC, head: int = 0) -> Callable[[torch.Tensor, torch.Te
     return q
 
 
+class PostStepTarget(nn.Module):
+    """Recompute the prediction target with the critic as it is now, then the prediction loss (SGQN's
+    ``update_aux`` runs after the critic's step, on a mask computed after it). The batch's own mask is left as
+    it was."""
+
+    def __init__(self, mask: AttributionMask, prediction: SGQNAttributionLoss) -> None:
+        super().__init__()
+        self.mask, self.prediction = mask, prediction
+
+    def forward(self, batch: TensorDictBase) -> TensorDictBase:
+        return self.prediction(self.mask(batch.clone(False)))
+
+
 def add_sgqn(
     agent: PixelSAC,
     *,
@@ -77,6 +93,7 @@ def add_sgqn(
     lr: float = 3e-4,
     beta: float = 0.9,
     every: int = 2,
+    separate: bool = True,
     seed: int | None = None,
     view_key: NestedKey = PIXELS_MASKED,
     overlay_key: NestedKey = PIXELS_OVERLAY,
@@ -90,6 +107,8 @@ def add_sgqn(
         mask: ``"attribution"`` (SGQN) or ``"buffer"`` (the GMM mask the buffer stores, ``"mask"``).
         lr, beta: Adam learning rate and ``beta1`` of the decoder (``aux_lr``, ``aux_beta``).
         every: the attribution prediction runs every ``every`` updates (``aux_update_freq``).
+        separate: step the prediction apart after the agent's step, on a recomputed mask, with its own Adam over
+            the decoder and the shared encoder (the reference); ``False``: a term of the critic's objective.
         seed: seed of the masked view's generator (its fill value).
         view_key: where the masked frames go.
         overlay_key: the overlay-augmented frames the attribution predictor reads.
@@ -115,10 +134,12 @@ def add_sgqn(
             f"its views {agent.views} do not encode {view_key!r}; map it to the augmented feature key"
         )
     mask_key = ATTRIBUTION_MASK if mask == "attribution" else MASK
+    attribution = None
     if mask == "attribution":
         modules = [agent.encoder.module, agent.loss.qvalue_network]  # their nn.ReLUs are guided
-        agent.add_view("attribution", AttributionMask(critic_q(agent), quantile, in_keys=[PIXELS, ACTION],
-                                                      out_keys=[mask_key], modules=modules))
+        attribution = AttributionMask(critic_q(agent), quantile, in_keys=[PIXELS, ACTION], out_keys=[mask_key],
+                                      modules=modules)
+        agent.add_view("attribution", attribution)
     if view_key in agent.views:
         agent.add_view("sgqn_masked", SGQNMaskedView(in_keys=[PIXELS, mask_key], out_keys=[view_key], seed=seed))
     encoder = agent.encoder.module
@@ -126,5 +147,6 @@ def add_sgqn(
                                  encoder.image_size)
     prediction = SGQNAttributionLoss(encoder, decoder)
     prediction.set_keys(pixels_aug=overlay_key, mask=mask_key)
-    agent.add_auxiliary("sgqn", AuxiliaryLoss(prediction, lr=lr, betas=(beta, 0.999), every=every))
+    term = PostStepTarget(attribution, prediction) if separate and attribution is not None else prediction
+    agent.add_auxiliary("sgqn", AuxiliaryLoss(term, lr=lr, betas=(beta, 0.999), every=every, separate=separate))
     return prediction

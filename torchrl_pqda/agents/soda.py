@@ -7,12 +7,12 @@
 SAC loss on its first ``budget.batch_size`` rows: 256 and 128 at DMC-GB's batch; the ratio is kept at other
 budgets, our choice).
 
-How it differs from the reference, by construction of the agent:
-
-- the SODA loss joins the critic's objective in the one backward of the update, so the shared conv trunk is
-  stepped by the critic's Adam on the sum of both gradients (the reference steps it twice, by the critic's and
-  by SODA's own Adam); the projection and predictor have their own Adam (``aux_lr``, ``aux_beta``);
-- SODA's 256 rows are one sample with the SAC batch as its first rows, rather than a second, independent sample.
+As in the reference (``SODA.update``), SODA's objective is stepped apart, after the agent's SAC step
+(``AuxiliaryLoss(separate=True)``): its own Adam (``aux_lr``, ``aux_beta``) over the projection, the predictor
+*and the shared conv trunk* (the reference's ``soda_optimizer`` over ``predictor.parameters()``), then the
+momentum update. ``separate=False`` makes it a term of the critic's objective instead (one backward; the trunk
+then stepped by the critic's Adam on the summed gradient). Where it differs from the reference: SODA's rows are
+one sample with the SAC batch as its first rows, rather than a second, independent sample.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ def add_soda(
     beta: float = 0.9,
     every: int = 2,
     tau: float = 0.005,
+    separate: bool = True,
     clean_key=PIXELS,
     aug_key=PIXELS_AUG,
 ) -> SODALoss:
@@ -45,6 +46,8 @@ def add_soda(
         lr, beta: Adam learning rate and ``beta1`` of the projection and predictor (``aux_lr``, ``aux_beta``).
         every: run every ``every`` updates (``aux_update_freq``).
         tau: momentum of the target projection encoder, soft-updated after each SODA step (``soda_tau``).
+        separate: step SODA's objective apart with its own Adam over its parameters, the shared trunk included
+            (the reference); ``False``: a term of the critic's objective, its Adam over the heads only.
         clean_key, aug_key: the clean frames (the target branch) and the overlay-augmented ones (the online
             branch) in the sampled batch.
 
@@ -63,5 +66,6 @@ def add_soda(
     trunk = ConvTrunk(agent.encoder.module)
     soda = SODALoss(trunk, trunk_dim=trunk.out_features, projection_dim=projection_dim)
     soda.set_keys(pixels=clean_key, pixels_aug=aug_key)
-    agent.add_auxiliary("soda", AuxiliaryLoss(soda, lr=lr, betas=(beta, 0.999), every=every, tau=tau))
+    agent.add_auxiliary("soda", AuxiliaryLoss(soda, lr=lr, betas=(beta, 0.999), every=every, tau=tau,
+                                              separate=separate))
     return soda
