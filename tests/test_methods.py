@@ -92,6 +92,19 @@ def test_soda_route_in_the_agent_trunk_and_its_heads_only():
     assert stepped(coupled, "soda_optim").isdisjoint(id(p) for p in coupled.encoder.parameters())
 
 
+def test_soda_target_follows_the_online_branch_after_sodas_own_step():
+    a = agent(views={"pixels": "feature"})
+    soda = add_soda(a, projection_dim=8, every=1, tau=0.1)
+    target0 = soda.target_encoder_network_params.clone()
+    a.update(batch())  # SAC's step, then SODA's, then the momentum update (the reference's update_soda order)
+    moved = 0
+    for k, online in soda.encoder_network_params.items(True, True):
+        if isinstance(online, nn.Parameter):
+            torch.testing.assert_close(soda.target_encoder_network_params[k], 0.9 * target0[k] + 0.1 * online.data)
+            moved += not torch.equal(online.data, target0[k])
+    assert moved  # the online branch was stepped, so the target is not its copy
+
+
 def test_sgqn_masks_with_the_current_critic_and_routes_each_term():
     a = agent(consistency="q_orig", detach_clean_q=False, views=SGQN_VIEWS)
     add_sgqn(a, quantile=0.9, every=1, seed=0)
