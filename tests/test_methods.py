@@ -82,13 +82,13 @@ def test_soda_route_in_the_agent_trunk_and_its_heads_only():
     projection = [p for p in soda.encoder_network_params["1"].values(True, True) if isinstance(p, nn.Parameter)]
     heads = [*projection, *soda.predictor.parameters()]  # (the projection's BatchNorm statistics are buffers)
     # stepped apart, as the reference's soda_optimizer: its heads and the shared trunk, not the encoder's head
-    assert "loss_soda" not in a.losses(batch()).keys() and a.auxiliaries["soda"].separate
+    assert "loss_soda" not in set(a.losses(batch()).keys()) and a.auxiliaries["soda"].separate
     assert {id(p) for p in [*heads, *a.encoder.module.convs.parameters()]} == stepped(a, "soda_optim")
     r = routes(a, a.auxiliaries["soda"](batch()), "loss_soda", heads)
     assert r == {"convs": True, "encoder_head": False, "q": False, "actor": False, "method_heads": True}
     coupled = agent(views={"pixels": "feature"})  # separate=False: a term of the critic's objective
     soda = add_soda(coupled, projection_dim=8, every=1, separate=False)
-    assert "loss_soda" in coupled.losses(batch()).keys()
+    assert "loss_soda" in set(coupled.losses(batch()).keys())
     assert stepped(coupled, "soda_optim").isdisjoint(id(p) for p in coupled.encoder.parameters())
 
 
@@ -116,7 +116,7 @@ def test_sgqn_masks_with_the_current_critic_and_routes_each_term():
     keep = td["attribution_mask"].bool().repeat_interleave(3, dim=1)
     assert torch.equal(td["pixels_masked"][keep], td["pixels"][keep])
     assert (td["pixels_masked"][~keep] == td["pixels_masked"][~keep][0]).all()
-    assert "loss_paqc" in out.keys() and "loss_attribution" not in out.keys()  # the prediction is stepped apart
+    assert "loss_paqc" in set(out.keys()) and "loss_attribution" not in set(out.keys())  # the prediction is stepped apart
     decoder = list(a.auxiliaries["sgqn"].loss.prediction.decoder.parameters())
     assert {id(p) for p in [*decoder, *a.encoder.parameters()]} == stepped(a, "sgqn_optim")  # aux_optimizer's
     r = routes(a, out, "loss_paqc", decoder)

@@ -9,8 +9,8 @@ its own optimiser, then calls :meth:`AuxiliaryLoss.after_step` (for momentum tar
 with the others, its optimiser is saved and restored with the agent's.
 
 A ``separate=True`` term is instead its own objective, as in references that give the auxiliary task an optimiser
-of its own over the shared encoder too (SMG's ``aux_optimizer`` over ``predictor.parameters()``, which hold
-``critic.encoder``): after the agent's step it runs on the same batch (its views written; it runs its own
+of its own over the shared encoder too (SODA's ``soda_optimizer``, SGQN's and SMG's ``aux_optimizer``, each over
+modules that hold the critic's encoder or its conv trunk): after the agent's step it runs on the same batch (its views written; it runs its own
 forward passes), and its Adam steps *all* its trainable parameters, the shared encoder's included, with the
 gradient norm optionally clipped.
 """
