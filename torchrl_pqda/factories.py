@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import functools
 import hashlib
 import math
 import os
@@ -28,6 +29,7 @@ from typing import Any
 import torch
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
+from torchrl.collectors import Collector, MultiSyncCollector
 from torchrl.envs import EnvBase, Transform
 
 from torchrl_pqda.agents import PixelSAC, SACConfig
@@ -44,6 +46,7 @@ __all__ = [
     "make_agent",
     "make_augmentations",
     "make_buffer",
+    "make_collector",
     "make_mask_factory",
     "make_prefetcher",
     "make_sampling_transforms",
@@ -113,6 +116,70 @@ def make_train_env(cfg: Any, *, seed: int | None = None) -> EnvBase:
         "mask": make_mask_factory(cfg),
     }
     return make_env(env_cfg["task"], cfg["seed"] if seed is None else seed, **kwargs)
+
+
+#: Worker ``i`` of a multi-process collector seeds its env with ``seed + WORKER_SEED_STRIDE * i``: far apart, so
+#: the workers of seed 0 never replay the envs of seed 1's (as ``seed + i`` would).
+WORKER_SEED_STRIDE = 10_000
+
+
+def make_collector(
+    cfg: Any,
+    policy,
+    *,
+    total_frames: int,
+    init_random_frames: int = 0,
+    env: EnvBase | None = None,
+    device: torch.device | str | None = None,
+) -> Collector | MultiSyncCollector:
+    """The recipe's collector: one process (``collect.workers=1``) or ``collect.workers`` processes.
+
+    With one worker, a TorchRL ``Collector`` over ``env`` (the config's training env when ``None``). With ``N``
+    workers, a ``MultiSyncCollector`` whose worker ``i`` builds its own training env (seed ``seed +``
+    :data:`WORKER_SEED_STRIDE` ``* i``) in its own process, so each worker's mask transform keeps its own
+    background model and the renders run in parallel; each batch stacks the workers' steps as ``[N, T]``
+    (worker-major, TorchRL's ``cat_results="stack"``), and ``("collector", "traj_ids")`` numbers the trajectories
+    across workers (TorchRL's shared trajectory pool), so no two workers' steps share an id. The policy's weights
+    reach the workers through ``update_policy_weights_()`` (TorchRL's shared-memory scheme).
+
+    Args:
+        cfg: the recipe's config (``collect.workers`` and ``collect.frames_per_batch``: agent steps per batch
+            and worker).
+        policy: the collection policy.
+        total_frames: agent steps to collect in all (TorchRL's frames are agent steps).
+        init_random_frames: agent steps of uniform random actions first.
+        env: the env of the single-process collector (ignored with several workers, closed if given).
+        device: the policy's device.
+
+    Examples:
+        >>> from omegaconf import OmegaConf
+        >>> from torchrl.modules import RandomPolicy
+        >>> from torchrl_pqda.factories import make_collector, make_train_env
+        >>> cfg = OmegaConf.create({"seed": 0, "collect": {"workers": 1, "frames_per_batch": 2}, "mask": {},
+        ...     "env": {"task": "cartpole-swingup", "frame_stack": 3, "action_repeat": 8, "image_size": 32,
+        ...             "render_quality": "fast"}})
+        >>> env = make_train_env(cfg)
+        >>> collector = make_collector(cfg, RandomPolicy(env.action_spec), total_frames=4, env=env)
+        >>> [batch["collector", "traj_ids"].tolist() for batch in collector]
+        [[0, 0], [0, 0]]
+        >>> collector.shutdown()
+    """
+    cfg = _as_config(cfg)
+    workers = int(OmegaConf.select(cfg, "collect.workers", default=1))
+    per_worker = int(cfg.collect.frames_per_batch)
+    if workers < 1 or per_worker < 1:
+        raise ValueError(f"collect.workers and collect.frames_per_batch must be >= 1, got {workers} and {per_worker}.")
+    common = {"total_frames": total_frames, "init_random_frames": init_random_frames, "device": device,
+              "auto_register_policy_transforms": False}  # the policy is stateless: no env-side transform
+    if workers == 1:
+        return Collector(env if env is not None else make_train_env(cfg), policy, frames_per_batch=per_worker,
+                         **common)
+    if env is not None:
+        env.close()
+    plain = OmegaConf.to_container(cfg, resolve=True)  # pickles into the workers without hydra's resolvers
+    make = [functools.partial(make_train_env, plain, seed=int(cfg.seed) + WORKER_SEED_STRIDE * i)
+            for i in range(workers)]
+    return MultiSyncCollector(make, policy, frames_per_batch=per_worker * workers, cat_results="stack", **common)
 
 
 def make_augmentations(cfg: Any) -> list[tuple[str, Transform]]:

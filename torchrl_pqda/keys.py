@@ -46,10 +46,16 @@ ACTION: str = "action"
 #: sub-tensordict of what the actor reads, per feature key: the critic's features, or the conv trunk's output when
 #: the actor has its own projection (DMControl-GB); ``("next", ACTOR_INPUT, FEATURE)`` picks the TD target's action.
 ACTOR_INPUT: str = "actor_input"
+
+#: the collector's trajectory id of a step (TorchRL's ``("collector", "traj_ids")``): unique across a multi-process
+#: collector's workers, so stored steps can be told apart by trajectory (frames-once storage rebuilds stacks per one).
+TRAJ_ID: NestedKey = ("collector", "traj_ids")
+
 #: frame key -> feature key: which view the agent's encoder reads and where it writes its features.
 VIEWS: dict[NestedKey, NestedKey] = {PIXELS: FEATURE, PIXELS_AUG: FEATURE_AUG}
 
-#: Only what an update reads: frames and masks at s and s', the action and the transition's outcome.
+#: What an update reads (frames and masks at s and s', the action and the transition's outcome) and the
+#: trajectory id of the step.
 STORED_KEYS: tuple[NestedKey, ...] = (
     PIXELS,
     MASK,
@@ -59,4 +65,5 @@ STORED_KEYS: tuple[NestedKey, ...] = (
     ("next", "reward"),
     ("next", "done"),
     ("next", "terminated"),
+    TRAJ_ID,
 )

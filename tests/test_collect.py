@@ -1,0 +1,67 @@
+"""Collection in one process or in `collect.workers` processes stores the same kind of buffer content."""
+
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from torchrl.collectors import MultiSyncCollector
+from torchrl.modules import RandomPolicy
+
+from torchrl_pqda.data.replay import select_stored
+from torchrl_pqda.factories import make_buffer, make_collector, make_train_env
+from torchrl_pqda.keys import MASK, PIXELS, TRAJ_ID
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def config(*overrides):
+    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+        return compose("config", overrides=["budget=smoke", "buffer.prefetch=0", "augment.pool_size=8", *overrides])
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_workers_store_separate_trajectories_with_their_masks(workers, tmp_path):
+    # pqda: GMM masks computed at collection, inside each worker's env; action repeat 100: 10-step episodes,
+    # so trajectories end and start again within the run
+    cfg = config("algo=pqda", f"collect.workers={workers}", "collect.frames_per_batch=4", "env.image_size=32",
+                 "task.action_repeat=100", "budget.frames=4800")  # the buffer holds the 48 steps
+    env = make_train_env(cfg)
+    buffer = make_buffer(cfg, scratch_dir=str(tmp_path))
+    collector = make_collector(cfg, RandomPolicy(env.action_spec), total_frames=24 * workers, env=env)
+    assert isinstance(collector, MultiSyncCollector) == (workers > 1)
+    batches = []
+    for batch in collector:
+        assert batch.shape == (workers, 4) if workers > 1 else (4,)
+        stored = select_stored(batch)
+        batches.append(stored)
+        buffer.extend(stored)
+    collector.shutdown()
+    steps = torch.cat(batches)
+    assert len(buffer) == len(steps) == 24 * workers
+
+    rows = buffer.storage[: len(buffer)]  # what the buffer holds is what was collected, in order
+    for key in (PIXELS, MASK, ("next", PIXELS), ("next", MASK), "action", ("next", "reward"), TRAJ_ID):
+        assert torch.equal(rows[key], steps[key]), key
+    assert rows[MASK].dtype == torch.uint8 and rows[MASK].shape[1:] == (3, 32, 32)
+    assert 0.0 < rows["next", MASK][:, -1].float().mean() < 1.0  # past the warm-up: real foreground masks
+
+    ids = rows[TRAJ_ID]
+    assert len(ids.unique()) == 3 * workers  # 24 steps of 10-step episodes per worker: 3 trajectories each
+    for traj in ids.unique():  # within a trajectory, each step starts where the previous one ended
+        own = rows[ids == traj]
+        assert torch.equal(own[PIXELS][1:], own["next", PIXELS][:-1])
+        assert torch.equal(own[MASK][1:], own["next", MASK][:-1])
+        assert not own["next", "done"][:-1].any()
+    if workers > 1:  # the workers' envs are seeded apart: their first frames differ
+        first = {int(t): rows[ids == t][PIXELS][0] for t in ids.unique()[:2]}
+        assert not torch.equal(*first.values())
+
+    sample = buffer.sample()  # sampled transitions are stored ones (pixels come back shifted and augmented)
+    for key in ("action", ("next", "reward"), TRAJ_ID):
+        assert torch.equal(sample[key], rows[key][sample["index"]]), key
+
+
+def test_frames_per_batch_and_workers_are_checked():
+    with pytest.raises(ValueError, match=r"collect.workers and collect.frames_per_batch must be >= 1, got 0"):
+        make_collector(config("collect.workers=0"), None, total_frames=8)
