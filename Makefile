@@ -25,7 +25,19 @@ EVAL_OUT ?= results/eval
 DATA_DIR ?= data/dmcgb
 DATA_SOURCE ?= https://raw.githubusercontent.com/nicklashansen/dmcontrol-generalization-benchmark/main/src/env/data
 
-.PHONY: setup train test bench lint clean data eval-cvdmc eval-robot
+# make sweep: SEEDS x ALGOS x TASKS as hydra multirun jobs into runs/$(SWEEP)/<preset>-<task>-s<seed>; with the
+# joblib launcher JOBS run at once with THREADS torch threads each (JOBS x THREADS = the cores); LAUNCHER=slurm
+# submits them to SLURM instead (configs/hydra/launcher/slurm.yaml). make aggregate: the sweep's tables and curves.
+SEEDS ?= 0,1,2
+ALGOS ?= sac,pqda
+TASKS ?= cartpole-swingup
+SWEEP ?= sweep
+LAUNCHER ?= joblib
+THREADS ?= 1
+JOBS ?= $(shell $(PYTHON) -c "import os; print(max(1, (os.cpu_count() or 1) // $(THREADS)))")
+AGG_OUT ?= results/sweeps/$(SWEEP)
+
+.PHONY: setup train test bench lint clean data eval-cvdmc eval-robot sweep aggregate
 
 setup: $(STAMP)
 
@@ -68,6 +80,14 @@ data: $(STAMP)
 # the robot tasks' train look and five test looks (the paper's Table 2)
 eval-robot: $(STAMP)
 	$(PY) recipes/eval_cvdmc.py --ckpt $(CKPT) --modes robot --episodes $(EPISODES) --out $(EVAL_OUT)/robot $(ARGS)
+
+sweep: $(STAMP)
+	$(PY) recipes/pqda_sac.py -m hydra/launcher=$(LAUNCHER) \
+	  $(if $(filter joblib,$(LAUNCHER)),hydra.launcher.n_jobs=$(JOBS) threads=$(THREADS)) \
+	  seed=$(SEEDS) algo=$(ALGOS) task=$(TASKS) 'run_dir=runs/$(SWEEP)/$${algo.name}-$${task.name}-s$${seed}' $(ARGS)
+
+aggregate: $(STAMP)
+	$(PY) recipes/aggregate.py runs/$(SWEEP) $(wildcard $(EVAL_OUT)/episodes.csv) --out $(AGG_OUT) $(AGG_ARGS)
 
 lint: $(STAMP)
 	$(PY) -m ruff check torchrl_pqda recipes bench tests

@@ -8,7 +8,7 @@ defaults:
 seed: 0                     # train seed; the eval env uses seed + eval.seed_offset
 device: auto                # auto (cuda if available), cpu, cuda, cuda:1, ...
 precision: auto             # fp32 | bf16 | auto (bf16 where the hardware has it): the encoder in update, collection, eval
-threads: 1                  # torch CPU threads: 2 ran 1.7x slower than 1 on 2 cores (bench/update_speed.py); null: 1/core
+threads: 1                  # torch CPU threads: 2 ran 1.7x slower than 1 on 2 cores (bench/update_speed.py); null: 1/core (cores / n_jobs in a joblib sweep)
 run_dir: runs/${algo.name}-${task.name}-s${seed}  # logs, checkpoint and buffer of this run
 resume: false               # continue the run saved in run_dir (checkpoint + replay buffer)
 
@@ -63,7 +63,8 @@ collect:
   frames: ${budget.frames}  # environment frames in total: agent steps x action repeat (DMC-GB's code counts agent steps)
   seed_frames: ${budget.seed_frames}  # frames of uniform random actions before the first update
   burst_updates: ${budget.burst_updates}  # updates run at once when the seed frames are in (DMC-GB: 1000), then utd per step
-  frames_per_batch: 1       # agent steps per collector batch
+  frames_per_batch: 1       # agent steps per collector batch and worker
+  workers: 1                # env processes (TorchRL MultiSyncCollector, each with its own mask model); 1: this process
   utd: 1.0                  # updates per agent step after the seed frames (DMC-GB: 1)
 
 mask:
@@ -182,7 +183,7 @@ eval:
 
 logger:
   backend: csv              # csv | tensorboard | wandb (offline unless WANDB_MODE is set)
-  project: torchrl-pqda     # wandb project / experiment group
+  project: torchrl-pqda     # wandb project (each run is named after run_dir, grouped as <preset>-<task>)
   log_every: 100            # log update metrics every N updates
 
 checkpoint:
@@ -195,5 +196,8 @@ checks:
 hydra:
   run:
     dir: ${run_dir}/hydra
+  sweep:                    # -m: the launcher's own files (multirun.yaml, submitit logs); each job writes to its run_dir
+    dir: runs/multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
   job:
     chdir: false

@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -115,7 +116,8 @@ def plot_curves(curves: list[dict], points: list[dict], path: Path, band: str, t
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     band_text = "mean ± std over seeds" if band == "std" else "IQM 95% stratified-bootstrap interval"
-    fig.suptitle(f"{title}  (line: mean over seeds; band: {band_text}; thin: one seed)".strip(), fontsize=9)
+    legend = f"line: mean over seeds; band: {band_text}; thin: one seed"
+    fig.suptitle(textwrap.fill(f"{title}  ({legend})".strip(), 70 * len(modes)), fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

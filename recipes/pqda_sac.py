@@ -5,6 +5,9 @@ top to bottom: collect one step (random actions for the seed frames) -> store it
 updates on sampled, augmented batches (plus ``collect.burst_updates`` at once when the seed frames are in;
 each update checked for divergence) -> periodic checkpoint -> periodic deterministic evaluation (after the
 checkpoint of the same frame, so a failing evaluation loses nothing).
+
+A sweep runs it once per job through hydra's launchers: ``python recipes/pqda_sac.py -m seed=0,1,2 algo=sac,pqda``
+(one after the other), ``hydra/launcher=joblib`` (in parallel here), ``hydra/launcher=slurm`` (SLURM jobs).
 """
 
 from __future__ import annotations
@@ -16,7 +19,6 @@ from pathlib import Path
 import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
-from torchrl.collectors import Collector
 from tqdm import tqdm
 
 from torchrl_pqda.checkpoint import load_run, record_evaluation, save_run
@@ -25,9 +27,18 @@ from torchrl_pqda.data.replay import select_stored
 from torchrl_pqda.divergence import FiniteActions, check_policy, check_update
 from torchrl_pqda.eval_sources import EvalSources, check_disjoint, training_frames
 from torchrl_pqda.evaluation import evaluate, mode_env_factory, summarise
-from torchrl_pqda.factories import make_agent, make_buffer, make_prefetcher, make_train_env, resolve_device
+from torchrl_pqda.factories import (
+    make_agent,
+    make_buffer,
+    make_collector,
+    make_prefetcher,
+    make_train_env,
+    resolve_device,
+)
+from torchrl_pqda.keys import TRAJ_ID
 from torchrl_pqda.mask_quality import MaskMonitor
 from torchrl_pqda.run_logs import truncate_csv_logs
+from torchrl_pqda.sweep import claim_run_dir, current_job, threads_per_job
 from torchrl_pqda.training import make_logger, metrics_mean, record_video
 
 
@@ -49,12 +60,18 @@ def evaluate_agent(cfg, agent, make_eval_env, logger, frames: int, run_dir: Path
 def main(cfg: DictConfig) -> None:
     validate_config(cfg)  # every field, before anything is built
     check_run_dir(cfg.run_dir, cfg.resume)  # a new run never appends to another's logs
+    job = current_job()  # None unless a hydra launcher runs this as a job of a sweep (-m)
+    if job:
+        claim_run_dir(cfg.run_dir, job)  # two parallel jobs of a sweep never share a run_dir
     torch.manual_seed(cfg.seed)
-    if cfg.threads:
-        torch.set_num_threads(cfg.threads)
+    threads = threads_per_job(cfg.threads, job["n_jobs"] if job else 1)  # parallel jobs x threads = cores
+    if threads:
+        torch.set_num_threads(threads)
     device = resolve_device(cfg.device)
     run_dir = Path(cfg.run_dir)
     plain_cfg = OmegaConf.to_container(cfg, resolve=True)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    OmegaConf.save({**plain_cfg, "threads": threads}, run_dir / "config.yaml")  # for aggregation: preset, task, seed
     sources = EvalSources.from_paths(cfg.eval.dmcgb_root, video_easy_dir=cfg.eval.video_easy_dir,
                                      video_hard_dir=cfg.eval.video_hard_dir, color_dir=cfg.eval.color_dir)
     check_disjoint(training_frames(plain_cfg), sources, cfg.eval.modes)  # before anything trains
@@ -72,7 +89,8 @@ def main(cfg: DictConfig) -> None:
         counters = load_run(run_dir, agent, buffer, cfg=plain_cfg, prefetcher=batches)
         counters.setdefault("evaluated", counters["frames"])  # runs saved before the field evaluated first
         truncate_csv_logs(run_dir, counters["frames"], counters["evaluated"])  # what a killed run logged after
-    logger = make_logger(cfg.logger.backend, run_dir, cfg.logger.project, plain_cfg)
+    logger = make_logger(cfg.logger.backend, run_dir, cfg.logger.project, plain_cfg,
+                         group=f"{cfg.algo.name}-{cfg.env.task}")
     repeat, total = cfg.env.action_repeat, cfg.collect.frames
     report_env = functools.partial(make_train_env, cfg, seed=cfg.seed + cfg.eval.seed_offset)
     masks = MaskMonitor(report_env if cfg.mask.kind != "none" else None, cfg.mask.report_every, cfg.mask.report_steps)
@@ -87,16 +105,19 @@ def main(cfg: DictConfig) -> None:
 
     evaluate_if_due()  # an evaluation a killed run had not finished
     steps_left = max(total - counters["frames"], 0) // repeat
-    policy = FiniteActions(agent.policy, lambda: int(agent.num_updates))  # a NaN action stops the run
-    collector = Collector(
-        env, policy, frames_per_batch=cfg.collect.frames_per_batch, total_frames=steps_left,
-        init_random_frames=max(cfg.collect.seed_frames - counters["frames"], 0) // repeat, device=device,
-        auto_register_policy_transforms=False,  # the policy is stateless: it needs no env-side transform
+    # a NaN action stops the run; the update count it reports is shared with collector worker processes
+    policy = FiniteActions(agent.policy, functools.partial(int, agent.num_updates.share_memory_()))
+    collector = make_collector(  # collect.workers processes (1: this one); frames here are agent steps
+        cfg, policy, env=env, device=device, total_frames=steps_left,
+        init_random_frames=max(cfg.collect.seed_frames - counters["frames"], 0) // repeat,
     ) if steps_left else []
+    first_traj = counters.get("trajectories", 0)  # a resumed run's collector numbers its trajectories from 0
     bar = tqdm(total=total, initial=counters["frames"], unit="frame", desc=cfg.algo.name)
     history, t0, start_frames, updates_due = [], time.time(), counters["frames"], 0.0
     next_ckpt = (counters["frames"] // cfg.checkpoint.every_frames + 1) * cfg.checkpoint.every_frames
     for batch in collector:
+        batch[TRAJ_ID] += first_traj
+        counters["trajectories"] = int(batch[TRAJ_ID].max()) + 1
         batches.extend(select_stored(batch).cpu())
         masks.collected(batch)
         counters["frames"] += batch.numel() * repeat
@@ -129,6 +150,7 @@ def main(cfg: DictConfig) -> None:
     batches.close()
     if steps_left:
         collector.shutdown()
+    logger.close()  # finishes a wandb run: the next job of a sweep may start in this process
     print(f"done: {counters['frames']} frames, {counters['updates']} updates, "
           f"last eval return {counters['last_eval']:.1f}; run dir {run_dir}")
 

@@ -28,14 +28,14 @@ __all__ = ["SAFE_ON_RESUME", "ConfigError", "check_resume", "check_run_dir", "pr
 log = logging.getLogger(__name__)
 
 #: Fields (or ``prefix.`` groups) that may differ between a run and its resume: the budget's length and
-#: periods, evaluation, logging, checkpointing, the buffer's prefetch/scratch/capacity, threads, device and the
-#: encoder's compute settings (precision, layout, compile).
+#: periods, evaluation, logging, checkpointing, the buffer's prefetch/scratch/capacity, threads, collection
+#: processes, device and the encoder's compute settings (precision, layout, compile).
 #: Every other difference (algo, task, seed, network shape, learning rates, batch size, ...) is refused.
 SAFE_ON_RESUME = (
     "resume", "run_dir", "device", "threads", "precision", "checks.", "eval.", "logger.", "checkpoint.",
     "collect.frames", "budget.frames", "budget.eval_every_frames", "budget.eval_episodes",
     "budget.checkpoint_every_frames", "budget.buffer_capacity", "buffer.capacity", "buffer.prefetch",
-    "buffer.scratch_dir", "agent.channels_last", "agent.compile",
+    "buffer.scratch_dir", "collect.workers", "agent.channels_last", "agent.compile",
 )
 
 
@@ -157,6 +157,7 @@ def validate_config(cfg: Any) -> None:
     f.integer("collect.seed_frames", 0)
     f.integer("collect.burst_updates", 0)
     f.integer("collect.frames_per_batch", 1)
+    f.integer("collect.workers", 1)
     f.number("collect.utd", 0.0)
 
     capacity = min(f.integer("buffer.capacity", 1), frames // repeat)  # transitions (factories.buffer_capacity)

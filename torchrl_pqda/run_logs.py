@@ -1,8 +1,9 @@
 """Read what runs leave on disk: their eval learning curves, their config, and ``eval_cvdmc``'s episode files.
 
 The recipe's ``csv`` logger (TorchRL's ``CSVLogger``) writes one file per scalar,
-``<run_dir>/scalars/eval/return_<mode>.csv``, one ``frames,value`` line per evaluation. Hydra saves the run's
-config in ``<run_dir>/hydra/.hydra/config.yaml``; the preset, task and seed of a run are read from there.
+``<run_dir>/scalars/eval/return_<mode>.csv``, one ``frames,value`` line per evaluation. The recipe saves its
+resolved config as ``<run_dir>/config.yaml`` (older runs: hydra's ``<run_dir>/hydra/.hydra/config.yaml``); the
+preset, task and seed of a run are read from there.
 ``recipes/eval_cvdmc.py`` writes per-episode returns to ``episodes.csv``
 (:data:`~torchrl_pqda.evaluation.RECORD_FIELDS`).
 """
@@ -16,8 +17,8 @@ from pathlib import Path
 __all__ = ["CONFIG_FILES", "find_episode_files", "find_runs", "read_episodes", "read_eval_curves",
            "read_run_info", "read_scalars", "truncate_csv_logs"]
 
-#: Where a run's config may be, relative to its ``run_dir`` (the recipe's hydra output dir first).
-CONFIG_FILES = ("hydra/.hydra/config.yaml", ".hydra/config.yaml", "config.yaml")
+#: Where a run's config may be, relative to its ``run_dir``: the recipe's resolved copy, then hydra's own.
+CONFIG_FILES = ("config.yaml", "hydra/.hydra/config.yaml", ".hydra/config.yaml")
 
 
 def read_scalars(run_dir: str | os.PathLike, group: str) -> dict[str, list[tuple[int, float]]]:

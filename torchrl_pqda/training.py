@@ -6,7 +6,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import torch
@@ -36,8 +35,21 @@ def write_video(frames: np.ndarray, path: str | Path, fps: int = 25) -> None:
     writer.release()
 
 
-def make_logger(backend: str, run_dir: str | Path, project: str, config: dict | None = None):
-    """A TorchRL logger writing under ``run_dir`` (``csv``, ``tensorboard``, or offline ``wandb``)."""
+def make_logger(backend: str, run_dir: str | Path, project: str, config: dict | None = None,
+                group: str | None = None):
+    """A TorchRL logger writing under ``run_dir`` (``csv``, ``tensorboard``, or offline ``wandb``).
+
+    A wandb run is named after ``run_dir`` and put in ``group`` (the recipe's: ``<preset>-<task>``, so a sweep's
+    seeds sit together); its files go to ``run_dir/wandb``. Close the logger (``logger.close()``, TorchRL's,
+    which finishes the wandb run) before the next run starts in the same process: hydra's basic launcher and
+    joblib's worker processes run several jobs one after the other in one process.
+
+    Examples:
+        >>> import tempfile
+        >>> logger = make_logger("csv", tempfile.mkdtemp() + "/sac-cartpole-swingup-s0", "torchrl-pqda")
+        >>> logger.log_scalar("eval/return_train", 1.0, step=8)
+        >>> logger.close()
+    """
     import os
 
     from torchrl.record.loggers import get_logger
@@ -46,11 +58,12 @@ def make_logger(backend: str, run_dir: str | Path, project: str, config: dict | 
     if backend not in backends:
         raise ValueError(f"logger.backend must be one of {backends}, got {backend!r}.")
     run_dir = Path(run_dir)
-    kwargs: dict[str, Any] = {}
     if backend == "wandb":
         os.environ.setdefault("WANDB_MODE", "offline")  # offline unless the user chose otherwise
-        kwargs = {"project": project, "config": config, "save_dir": str(run_dir)}
-    return get_logger(backend, logger_name=str(run_dir.parent), experiment_name=run_dir.name, **kwargs)
+        # torchrl's get_logger hands wandb.init only what is under wandb_kwargs; its log_dir is wandb's dir
+        return get_logger("wandb", logger_name=str(run_dir), experiment_name=run_dir.name,
+                          wandb_kwargs={"project": project, "config": config, "group": group})
+    return get_logger(backend, logger_name=str(run_dir.parent), experiment_name=run_dir.name)
 
 
 def metrics_mean(history: list[dict[str, float]]) -> dict[str, float]:
