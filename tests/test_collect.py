@@ -30,17 +30,19 @@ def test_workers_store_separate_trajectories_with_their_masks(workers, tmp_path)
     buffer = make_buffer(cfg, scratch_dir=str(tmp_path))
     collector = make_collector(cfg, RandomPolicy(env.action_spec), total_frames=24 * workers, env=env)
     assert isinstance(collector, MultiSyncCollector) == (workers > 1)
-    batches = []
+    batches, slots = [], []
     for batch in collector:
-        assert batch.shape == (workers, 4) if workers > 1 else (4,)
+        assert batch.shape == ((workers, 4) if workers > 1 else (4,))  # [workers, T]: each worker's steps in order
         stored = select_stored(batch)
-        batches.append(stored)
-        buffer.extend(stored)
+        batches.append(stored.reshape(-1))
+        slots.append(buffer.extend(stored).reshape(-1))
     collector.shutdown()
-    steps = torch.cat(batches)
-    assert len(buffer) == len(steps) == 24 * workers
+    steps, slots = torch.cat(batches), torch.cat(slots)
+    assert len(steps) == 24 * workers
 
-    rows = buffer.storage[: len(buffer)]  # what the buffer holds is what was collected, in order
+    # read back at their slots, the stored steps are the collected ones: the buffer keeps one frame per step
+    # and rebuilds each stack from that step's own worker and episode, so any mix-up of trajectories shows here
+    rows = buffer.storage.get(slots)
     for key in (PIXELS, MASK, ("next", PIXELS), ("next", MASK), "action", ("next", "reward"), TRAJ_ID):
         assert torch.equal(rows[key], steps[key]), key
     assert rows[MASK].dtype == torch.uint8 and rows[MASK].shape[1:] == (3, 32, 32)
@@ -54,12 +56,14 @@ def test_workers_store_separate_trajectories_with_their_masks(workers, tmp_path)
         assert torch.equal(own[MASK][1:], own["next", MASK][:-1])
         assert not own["next", "done"][:-1].any()
     if workers > 1:  # the workers' envs are seeded apart: their first frames differ
-        first = {int(t): rows[ids == t][PIXELS][0] for t in ids.unique()[:2]}
-        assert not torch.equal(*first.values())
+        first = [rows[ids == t][PIXELS][0] for t in ids.unique()[:2]]
+        assert not torch.equal(*first)
 
     sample = buffer.sample()  # sampled transitions are stored ones (pixels come back shifted and augmented)
+    stored_rows = buffer.storage.get(sample["index"])
     for key in ("action", ("next", "reward"), TRAJ_ID):
-        assert torch.equal(sample[key], rows[key][sample["index"]]), key
+        assert torch.equal(sample[key], stored_rows[key]), key
+    assert set(sample[TRAJ_ID].tolist()) <= set(ids.tolist())
 
 
 def test_frames_per_batch_and_workers_are_checked():
