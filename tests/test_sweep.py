@@ -17,7 +17,11 @@ from torchrl_pqda.training import make_logger
 
 ROOT = Path(__file__).resolve().parents[1]
 RECIPE = str(ROOT / "recipes" / "pqda_sac.py")
-SMOKE = ["budget=smoke", "checkpoint.save_buffer=false", "augment.pool_size=16", "env.image_size=32"]
+# the smoke budget's 12 agent steps and 7 updates, with 10-step episodes (action repeat 100: an evaluation renders 10
+# frames, not cartpole's 125) and an evaluation at 600 and 1200 frames: two points of a learning curve
+SMOKE = ["budget=smoke", "task.action_repeat=100", "budget.frames=1200", "budget.seed_frames=600",
+         "budget.eval_every_frames=600", "budget.checkpoint_every_frames=1200", "checkpoint.save_buffer=false",
+         "augment.pool_size=16", "env.image_size=32"]
 
 
 def sweep(tmp_path, *overrides):
@@ -31,8 +35,7 @@ def sweep(tmp_path, *overrides):
 
 def test_joblib_sweep_of_2_seeds_x_2_presets_feeds_the_aggregate_table(tmp_path):
     pytest.importorskip("hydra_plugins.hydra_joblib_launcher")
-    sweep(tmp_path, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "seed=0,1", "algo=sac,pqda",
-          "budget.eval_every_frames=48")
+    sweep(tmp_path, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "seed=0,1", "algo=sac,pqda")
     runs = sorted((tmp_path / "runs").iterdir())
     assert [r.name for r in runs] == [f"{p}-cartpole-swingup-s{s}" for p in ("pqda", "sac") for s in (0, 1)]
     assert sorted(json.loads((r / "sweep_job.json").read_text())["num"] for r in runs) == [0, 1, 2, 3]
@@ -47,7 +50,7 @@ def test_joblib_sweep_of_2_seeds_x_2_presets_feeds_the_aggregate_table(tmp_path)
     assert set(final) == {("sac", "train"), ("pqda", "train")}
     assert all(r["seeds"] == 2 and r["ci_low"] <= r["iqm"] <= r["ci_high"] for r in final.values())
     assert {(c["preset"], c["frames"], c["seeds"]) for c in result["curves"]} == {
-        (p, f, 2) for p in ("sac", "pqda") for f in (48, 96)}
+        (p, f, 2) for p in ("sac", "pqda") for f in (600, 1200)}
     summary = (out / "summary.md").read_text()
     assert "| cartpole-swingup | pqda |" in summary and "| cartpole-swingup | sac |" in summary
     assert (out / "curves.png").stat().st_size > 10_000
