@@ -8,7 +8,7 @@ defaults:
 seed: 0                     # train seed; the eval env uses seed + eval.seed_offset
 device: auto                # auto (cuda if available), cpu, cuda, cuda:1, ...
 precision: auto             # fp32 | bf16 | auto (bf16 where the hardware has it): the encoder in update, collection, eval
-threads: 1                  # torch CPU threads: 2 ran 1.7x slower than 1 on 2 cores (bench/update_speed.py); null: 1/core (cores / n_jobs in a joblib sweep)
+threads: 1                  # torch CPU threads: 2 ran 1.7x slower than 1 on 2 cores (bench/update_speed.py); null: 1/core, or cores/n_jobs in a joblib sweep
 run_dir: runs/${algo.name}-${task.name}-s${seed}  # logs, checkpoint and buffer of this run
 resume: false               # continue the run saved in run_dir (checkpoint + replay buffer)
 

@@ -35,11 +35,11 @@ def sweep(tmp_path, *overrides):
 
 def test_joblib_sweep_of_2_seeds_x_2_presets_feeds_the_aggregate_table(tmp_path):
     pytest.importorskip("hydra_plugins.hydra_joblib_launcher")
-    sweep(tmp_path, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "seed=0,1", "algo=sac,pqda")
+    sweep(tmp_path, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "threads=null", "seed=0,1", "algo=sac,pqda")
     runs = sorted((tmp_path / "runs").iterdir())
     assert [r.name for r in runs] == [f"{p}-cartpole-swingup-s{s}" for p in ("pqda", "sac") for s in (0, 1)]
     assert sorted(json.loads((r / "sweep_job.json").read_text())["num"] for r in runs) == [0, 1, 2, 3]
-    for r in runs:  # 2 parallel jobs share the cores
+    for r in runs:  # threads=null: the 2 parallel jobs share the cores
         assert yaml.safe_load((r / "config.yaml").read_text())["threads"] == max(1, (os.cpu_count() or 1) // 2)
         assert (r / "checkpoint.pt").is_file()
 
