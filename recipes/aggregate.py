@@ -33,28 +33,12 @@ from torchrl_pqda.aggregate import DEFAULT_REPS, markdown_table, seed_scores, su
 from torchrl_pqda.eval_sources import sources_table
 from torchrl_pqda.run_logs import (
     find_episode_files,
-    find_runs,
     read_episodes,
-    read_eval_curves,
-    read_run_info,
+    read_eval_points,
 )
 
 STATS = ("seeds", "episodes", "mean", "std", "iqm", "ci_low", "ci_high")
 BY = ("task", "mode", "preset")
-
-
-def read_points(paths: list[str]) -> list[dict]:
-    """Every logged eval point of every run under ``paths``: run, task, preset, seed, mode, frames, return."""
-    points, seen = [], {}
-    for run_dir in find_runs(paths):
-        info = read_run_info(run_dir)
-        key = (info["task"], info["preset"], info["seed"])
-        if key in seen:  # two runs of one seed would be averaged into one score
-            raise ValueError(f"runs {seen[key]!r} and {str(run_dir)!r} are both task, preset, seed {key}")
-        seen[key] = str(run_dir)
-        for mode, curve in read_eval_curves(run_dir).items():
-            points += [{**info, "mode": mode, "frames": f, "return": r} for f, r in curve]
-    return points
 
 
 def final_rows(scores: list[dict], reps: int) -> list[dict]:
@@ -145,7 +129,7 @@ def main(argv: list[str] | None = None) -> dict[str, list[dict]]:
     missing = [x for x in args.paths if not Path(x).exists()]
     if missing:
         raise FileNotFoundError(f"no such path(s): {missing}")
-    points = read_points(args.paths)
+    points = read_eval_points(args.paths)
     episodes = [r for f in find_episode_files(args.paths) for r in read_episodes(f, preset=args.preset)]
     sources: dict[tuple, set] = {}
     for r in episodes:

@@ -15,7 +15,7 @@ import os
 from pathlib import Path
 
 __all__ = ["CONFIG_FILES", "find_episode_files", "find_runs", "read_episodes", "read_eval_curves",
-           "read_run_info", "read_scalars", "truncate_csv_logs"]
+           "read_eval_points", "read_run_info", "read_scalars", "truncate_csv_logs"]
 
 #: Where a run's config may be, relative to its ``run_dir``: the recipe's resolved copy, then hydra's own.
 CONFIG_FILES = ("config.yaml", "hydra/.hydra/config.yaml", ".hydra/config.yaml")
@@ -88,6 +88,25 @@ def find_runs(paths: list[str | os.PathLike]) -> list[Path]:
             if f.parent.name == "eval" and f.parent.parent.name == "scalars":
                 runs.add(f.parent.parent.parent)
     return sorted(runs)
+
+
+def read_eval_points(paths: list[str | os.PathLike]) -> list[dict]:
+    """Every logged eval point of every run under ``paths`` (:func:`find_runs`): one dict per point with the
+    run's :func:`read_run_info` and its ``mode``, ``frames`` and ``return``.
+
+    Raises:
+        ValueError: two runs are the same task, preset and seed (their points would be averaged as one seed).
+    """
+    points, seen = [], {}
+    for run_dir in find_runs(paths):
+        info = read_run_info(run_dir)
+        key = (info["task"], info["preset"], info["seed"])
+        if key in seen:
+            raise ValueError(f"runs {seen[key]!r} and {str(run_dir)!r} are both task, preset, seed {key}")
+        seen[key] = str(run_dir)
+        for mode, curve in read_eval_curves(run_dir).items():
+            points += [{**info, "mode": mode, "frames": f, "return": r} for f, r in curve]
+    return points
 
 
 def find_episode_files(paths: list[str | os.PathLike]) -> list[Path]:
