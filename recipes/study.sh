@@ -6,6 +6,11 @@
 #
 #   recipes/study.sh                                  # FRAMES=100000 JOBS=2 PRESETS="pqda sac svea" SEEDS="0 1 2"
 #   FRAMES=8000 PRESETS=sac SEEDS=0 recipes/study.sh  # a short one
+#   FRAMES=40000 PRESETS="sac pqda" SEEDS="0 1" OUT=runs/parity-fp32 EXTRA=precision=fp32 recipes/study.sh
+#                                                     # the fp32 side of the bf16 parity check (recipes/parity.py)
+#
+# EXTRA: hydra overrides added to every run's command line, space-separated (after the study's own, so they win).
+# The runs use this checkout's code (PYTHONPATH is set to it), whichever interpreter PY is.
 #
 # Logs: runs/study/<preset>-s<seed>.log beside each run dir; a finished run leaves runs/study/<preset>-s<seed>.finished.
 set -u
@@ -17,17 +22,20 @@ JOBS=${JOBS:-2}
 OUT=${OUT:-runs/study}
 PY=${PY:-.venv/bin/python}
 CKPT_EVERY=${CKPT_EVERY:-4000}
+EXTRA=${EXTRA:-}
+export PYTHONPATH=$PWD${PYTHONPATH:+:$PYTHONPATH}
 export MALLOC_MMAP_THRESHOLD_=${MALLOC_MMAP_THRESHOLD_:-4000000000}
 
 run_one() {  # $1 = preset, $2 = seed
-  local dir="$OUT/$1-s$2" resume=false rc
+  local dir="$OUT/$1-s$2" resume=false rc extra
+  read -ra extra <<< "$EXTRA"  # split on spaces, no glob expansion (eval.modes=[train] stays as written)
   local log="$dir.log"  # beside the run dir: the recipe refuses to start a new run in a dir that holds files
   [ -f "$dir.finished" ] && { echo "$dir: finished, skipped"; return 0; }
   if [ -f "$dir/checkpoint.pt" ]; then resume=true; else rm -rf "$dir"; fi  # killed before its first checkpoint
   mkdir -p "$OUT"
   echo "$(date -u +%FT%TZ) start $dir resume=$resume" >> "$log"
   "$PY" recipes/pqda_sac.py task=cartpole-swingup "algo=$1" "seed=$2" "budget.frames=$FRAMES" threads=1 \
-    "checkpoint.every_frames=$CKPT_EVERY" "run_dir=$dir" "resume=$resume" >> "$log" 2>&1
+    "checkpoint.every_frames=$CKPT_EVERY" "run_dir=$dir" "resume=$resume" "${extra[@]}" >> "$log" 2>&1
   rc=$?
   if [ "$rc" = 0 ]; then
     echo "$(date -u +%FT%TZ) finished" >> "$log"
@@ -37,7 +45,7 @@ run_one() {  # $1 = preset, $2 = seed
   fi
 }
 export -f run_one
-export OUT FRAMES PY CKPT_EVERY
+export OUT FRAMES PY CKPT_EVERY EXTRA
 
 # seed-major order: every preset gets seed 0 before any gets seed 1, so a study cut short stays balanced
 for s in $SEEDS; do for p in $PRESETS; do echo "$p $s"; done; done | xargs -P "$JOBS" -L 1 bash -c 'run_one "$0" "$1"'
