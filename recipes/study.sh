@@ -13,6 +13,8 @@
 # The runs use this checkout's code (PYTHONPATH is set to it), whichever interpreter PY is.
 #
 # Logs: runs/study/<preset>-s<seed>.log beside each run dir; a finished run leaves runs/study/<preset>-s<seed>.finished.
+# Keep the checkout at the commit the study started from until it ends: a resumed run runs the code it finds.
+# Then recipes/study_report.sh exports, evaluates and tabulates the runs.
 set -u
 cd "$(dirname "$0")/.."
 FRAMES=${FRAMES:-100000}
@@ -24,7 +26,7 @@ PY=${PY:-.venv/bin/python}
 CKPT_EVERY=${CKPT_EVERY:-4000}
 EXTRA=${EXTRA:-}
 export PYTHONPATH=$PWD${PYTHONPATH:+:$PYTHONPATH}
-export MALLOC_MMAP_THRESHOLD_=${MALLOC_MMAP_THRESHOLD_:-4000000000}
+export MALLOC_MMAP_THRESHOLD_=${MALLOC_MMAP_THRESHOLD_:-4000000000} MUJOCO_GL=${MUJOCO_GL:-egl}
 
 run_one() {  # $1 = preset, $2 = seed
   local dir="$OUT/$1-s$2" resume=false rc extra

@@ -1,0 +1,102 @@
+#!/usr/bin/env bash
+# The three-seed study's report (issue 19), one command, once recipes/study.sh's runs exist. Re-running it
+# continues: policies already exported and evaluated are kept.
+#   1. exports every finished run's policy (recipes/export_policy.py --finished-only: encoder and actor, bf16,
+#      <= 8 MB) to $POLICIES/<task>/<preset>-s<seed>.pt, with $POLICIES/<task>/manifest.json;
+#   2. evaluates each policy (recipes/eval_cvdmc.py) on train, color_easy, color_hard, video_easy, video_hard and the
+#      four CVDMC modes, $EPISODES episodes each, on DMC-GB's data found as the tests find it ($PQDA_DMCGB_ROOT, else
+#      data/dmcgb, else ../shared/data/dmcgb beside the repository; none found: it stops), $JOBS policies at a
+#      time, one thread each, into $OUT/eval/<task>/<preset>-s<seed>/ (a policy whose episodes.csv is newer is
+#      skipped);
+#   3. aggregates the runs' learning curves and those episodes (recipes/aggregate.py) into $OUT: summary.md
+#      (mean ± std over seeds and IQM [95 % stratified-bootstrap CI]), final.csv, curves.csv, curves.png (band
+#      over seeds), runs.csv; $OUT/walltime.md (each run's wall time, from recipes/study.sh's logs); and
+#      $OUT/commands.md, every command it ran.
+#
+#   RUNS=../study/runs/study recipes/study_report.sh      # the study's runs (from a checkout beside /work/study)
+#   RUNS=runs/smoke EPISODES=1 MAX_STEPS=5 OUT=/tmp/report POLICIES=/tmp/report/policies recipes/study_report.sh
+#
+# Cost (results/study/eval_cost.md): 9 runs x 9 modes x 30 episodes = 2430 episodes.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+RUNS=${RUNS:-runs/study}
+POLICIES=${POLICIES:-results/policies}
+OUT=${OUT:-results/study}
+EPISODES=${EPISODES:-30}
+MODES=${MODES:-train,dmcgb,cvdmc}
+JOBS=${JOBS:-2}
+MAX_STEPS=${MAX_STEPS:-}
+PY=${PY:-.venv/bin/python}
+export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"  # this checkout's code, not whatever the venv installed
+export MUJOCO_GL=${MUJOCO_GL:-egl} MALLOC_MMAP_THRESHOLD_=${MALLOC_MMAP_THRESHOLD_:-4000000000} OMP_NUM_THREADS=1
+mkdir -p "$OUT/eval"
+COMMANDS="$OUT/commands.md"
+[ -f "$COMMANDS" ] || printf '# The study report, its commands (recipes/study_report.sh)\n\n' > "$COMMANDS"
+echo "## $(date -u +%FT%TZ), commit $(git rev-parse HEAD 2>/dev/null || echo unknown)" >> "$COMMANDS"
+log() { { printf '   '; printf ' %q' "$@"; echo; } >> "$COMMANDS"; echo "+ $*"; "$@"; }  # commands.md: as typed
+
+ROOT=$("$PY" -c "from torchrl_pqda.data.dmcgb import find_root; r = find_root(); print(r or '')")
+[ -n "$ROOT" ] || { echo "no DMC-GB data (\$PQDA_DMCGB_ROOT, data/dmcgb, ../shared/data/dmcgb): make data" >&2; exit 1; }
+shopt -s nullglob
+runs=("$RUNS"/*/checkpoint.pt)
+[ ${#runs[@]} -gt 0 ] || { echo "no runs with a checkpoint under $RUNS" >&2; exit 1; }
+
+# 1. policies of the finished runs
+log "$PY" recipes/export_policy.py "${runs[@]%/checkpoint.pt}" --out-dir "$POLICIES" --finished-only --skip-current
+
+# 2. each policy over the nine modes, JOBS at a time
+policies=("$POLICIES"/*/*.pt)
+name_of() { echo "$(basename "$(dirname "$1")")/$(basename "$1" .pt)"; }  # <task>/<preset>-s<seed>
+todo=()
+for p in "${policies[@]}"; do
+  done_csv="$OUT/eval/$(name_of "$p")/episodes.csv"
+  if [ -f "$done_csv" ] && [ "$done_csv" -nt "$p" ]; then echo "$p: evaluated ($done_csv), skipped"; else todo+=("$p"); fi
+done
+eval_one() {  # $1 = policy file
+  local name; name=$(name_of "$1"); mkdir -p "$OUT/eval/$name"
+  "$PY" recipes/eval_cvdmc.py --ckpt "$1" --modes "$MODES" --episodes "$EPISODES" --dmcgb-root "$ROOT" \
+    ${MAX_STEPS:+--max-steps "$MAX_STEPS"} --out "$OUT/eval/$name" > "$OUT/eval/$name.log" 2>&1
+}
+export -f eval_one name_of
+export PY MODES EPISODES ROOT MAX_STEPS OUT
+if [ ${#todo[@]} -gt 0 ]; then
+  printf '    %s\n' "for p in ${todo[*]}; do $PY recipes/eval_cvdmc.py --ckpt \$p --modes $MODES --episodes $EPISODES \\" \
+    "    --dmcgb-root $ROOT ${MAX_STEPS:+--max-steps $MAX_STEPS }--out $OUT/eval/\$(basename \$(dirname \$p))/\$(basename \$p .pt); done  # $JOBS at a time" >> "$COMMANDS"
+  printf '%s\n' "${todo[@]}" | xargs -P "$JOBS" -I{} bash -c 'eval_one "$0" || { echo "$0: eval failed, see its log" >&2; exit 255; }' {}
+fi
+
+# 3. the tables, curves and wall times
+log "$PY" recipes/aggregate.py "$RUNS" "$OUT/eval" --out "$OUT" --band std --title "three-seed study (issue 19)"
+"$PY" - "$RUNS" "$OUT/walltime.md" <<'EOF'
+import re, sys
+from datetime import datetime
+from pathlib import Path
+
+runs, out = Path(sys.argv[1]), Path(sys.argv[2])
+stamp = re.compile(r"(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ) (start|finished|stopped)")
+elapsed = re.compile(r"\[(?:(\d+):)?(\d+):(\d\d)<")  # tqdm's elapsed time of the segment's bar
+rows = ["| run | segments | wall (h:mm) | finished | note |", "|---|---|---|---|---|"]
+for log in sorted(runs.glob("*.log")):
+    text, total, open_segments, finished = log.read_text(errors="replace"), 0.0, 0, False
+    marks = list(stamp.finditer(text))
+    for i, m in enumerate(marks):
+        if m.group(2) != "start":
+            continue
+        nxt = marks[i + 1] if i + 1 < len(marks) else None
+        if nxt is not None and nxt.group(2) != "start":
+            t = lambda s: datetime.strptime(s, "%Y-%m-%dT%H:%M:%SZ")
+            total += (t(nxt.group(1)) - t(m.group(1))).total_seconds()
+            finished |= nxt.group(2) == "finished"
+        else:  # killed with its shell: no end line; count the bar's last elapsed time
+            bars = list(elapsed.finditer(text, m.end(), nxt.start() if nxt else len(text)))
+            if bars:
+                h, mi, s = bars[-1].groups()
+                total += int(h or 0) * 3600 + int(mi) * 60 + int(s)
+            open_segments += 1
+    note = f"{open_segments} segment(s) without an end line: their progress bar's last elapsed time" if open_segments else ""
+    rows.append(f"| {log.stem} | {sum(m.group(2) == 'start' for m in marks)} | {int(total // 3600)}:{int(total % 3600 // 60):02d} | {finished} | {note} |")
+out.write_text(f"Wall time per run (recipes/study.sh's logs in {runs}; two runs at a time on 2 shared cores)\n\n"
+               + "\n".join(rows) + "\n")
+print(out.read_text())
+EOF
+echo "wrote $POLICIES, $OUT (summary.md, final.csv, curves.png, walltime.md, commands.md)"
