@@ -12,9 +12,10 @@ Only the seeds both sides have are compared, per preset.
 
 The verdict, per preset: the final return (eval at ``--frames``, mode ``--mode``) of each seed; the two sides
 *differ beyond the seed spread* when the gap between their means exceeds the larger of the two sides' seed
-ranges (max - min over seeds): a gap larger than the distance between seeds of one setting. For presets with a
-consistency term the mean ``train/q_gap`` over the logged updates up to ``--frames`` is compared the same way
-(bf16's PAQC gap stayed lower in a one-seed 8k-frame check, ``results/learning/parity-bf16-8k``).
+ranges (max - min over seeds): a gap larger than the distance between seeds of one setting. The means of
+``train/q_gap`` (presets with a consistency term) and ``train/q_mean`` over the logged updates up to ``--frames``
+are compared the same way (bf16's PAQC gap stayed lower in a one-seed 8k-frame check,
+``results/learning/parity-bf16-8k``; its mean Q drifted lower than fp32's in ``bench/precision_drift.py``).
 
 Writes under ``--out``: ``parity.md`` (the command, the runs, the verdicts and the curves' table),
 ``parity.csv`` (side, preset, seed, frames, return: every eval point up to ``--frames``) and ``parity.png``.
@@ -31,6 +32,9 @@ import numpy as np
 
 from torchrl_pqda.run_logs import CONFIG_FILES, read_eval_points, read_scalars
 
+#: train scalars compared by their mean over the logged updates: the clean-vs-augmented Q gap and the mean Q
+TRAIN_SCALARS = ("q_gap", "q_mean")
+
 
 def run_precision(run_dir: str) -> str:
     """A run's ``precision`` field (runs from before the field trained in fp32)."""
@@ -41,8 +45,8 @@ def run_precision(run_dir: str) -> str:
 
 
 def read_side(path: str, task: str, mode: str, frames: int, presets: list[str]) -> dict:
-    """``{(preset, seed): {"run", "precision", "curve": [(frames, return)], "q_gap": mean or None}}`` of the runs
-    under ``path``, curves cut at ``frames``.
+    """``{(preset, seed): {"run", "precision", "curve": [(frames, return)], <train scalar>: mean or None}}`` of
+    the runs under ``path``, curves and train scalars cut at ``frames``.
 
     Raises:
         FileNotFoundError: no run of ``presets`` under ``path``.
@@ -64,8 +68,10 @@ def read_side(path: str, task: str, mode: str, frames: int, presets: list[str]) 
             raise ValueError(f"run {run['run']!r} has no eval at {frames} frames (its last at or before: {done}); "
                              "let it reach --frames, or compare at a frame count both sides evaluated at")
         run["precision"] = run_precision(run["run"])
-        gaps = [v for f, v in read_scalars(run["run"], "train").get("q_gap", []) if f <= frames]
-        run["q_gap"] = float(np.mean(gaps)) if gaps else None
+        train = read_scalars(run["run"], "train")
+        for name in TRAIN_SCALARS:
+            values = [v for f, v in train.get(name, []) if f <= frames]
+            run[name] = float(np.mean(values)) if values else None
     return runs
 
 
@@ -165,11 +171,12 @@ def main(argv: list[str] | None = None) -> dict:
                   for s, a, b in zip(seeds, *runs)]
         lines += ["", sentence, ""]
         result[preset] = {"seeds": seeds, "final": stats}
-        gaps = [[r["q_gap"] for r in side] for side in runs]
-        if all(g is not None for side in gaps for g in side):
-            sentence, stats = verdict(*gaps, names, f"{preset}, mean train/q_gap up to {args.frames} frames")
-            lines += [sentence, ""]
-            result[preset]["q_gap"] = stats
+        for name in TRAIN_SCALARS:
+            means = [[r[name] for r in side] for side in runs]
+            if all(m is not None for side in means for m in side):
+                sentence, stats = verdict(*means, names, f"{preset}, mean train/{name} up to {args.frames} frames")
+                lines += [sentence, ""]
+                result[preset][name] = stats
         lines += curves_table(sides, preset, seeds)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -22,6 +22,7 @@ def _run(root: Path, preset: str, seed: int, precision: str | None, returns: lis
     if q_gap is not None:
         (run_dir / "scalars" / "train").mkdir(parents=True)
         (run_dir / "scalars" / "train" / "q_gap.csv").write_text("".join(f"{f},{v}\n" for f, v in q_gap))
+        (run_dir / "scalars" / "train" / "q_mean.csv").write_text("".join(f"{f},{10 * v}\n" for f, v in q_gap))
 
 
 def test_final_returns_within_and_beyond_the_seed_spread(tmp_path):
@@ -45,7 +46,8 @@ def test_final_returns_within_and_beyond_the_seed_spread(tmp_path):
     # q_gap means up to 8k frames (the 9k point is cut): 0.1 and 0.2 vs 0.5 and 0.6
     assert result["pqda"]["q_gap"] == pytest.approx(
         {"mean_auto": 0.15, "mean_fp32": 0.55, "gap": 0.4, "spread": 0.1, "beyond": True})
-    assert "q_gap" not in result["sac"]
+    assert result["pqda"]["q_mean"]["gap"] == pytest.approx(4.0)  # written as 10 x q_gap
+    assert "q_gap" not in result["sac"] and "q_mean" not in result["sac"]
     md = (out / "parity.md").read_text()
     assert "sac, final return at 8000 frames: fp32 240 vs auto 230 (gap +10), seed spread 60: within" in md
     assert "pqda, final return at 8000 frames: fp32 310 vs auto 105 (gap +205), seed spread 20: **differ beyond" in md
