@@ -15,11 +15,16 @@ episodes: what ``on_reset="keep"`` does inside the env). The first ``--skip`` fr
 IoU is pooled over frames (sum of intersections / sum of unions), per seed and per episode; tables give the mean
 and the worst over seeds.
 
-Cost: for each frame the methods run in turn (round robin), each call timed; ms/frame is the transform call
-(what a user pays), given with its ratio to ``mog2`` (OpenCV's MOG2, the paper's mask) from the same run. The
-machine is shared: absolute times are noise, the ratios less so; the load average is written with them.
+Cost: each stream, once recorded, is a fixed frame sequence; it is replayed ``--rounds`` times into fresh
+transforms, the methods called in turn on each frame, and each frame's time is the least over the replays (a
+call that the OS preempted or another process slowed loses to a clean one). ms/frame is that least time of the
+transform call (what a user pays), with the thread's CPU time likewise, the mean of all calls (what the load
+gave) and the ratio to ``mog2`` (OpenCV's MOG2, the paper's mask). The load average is written with them.
 
-    python bench/mask_quality.py --threads 1     # writes results/masks/quality.{md,json} and grid.png
+``--frames DIR`` keeps the recorded streams (frames, ground truth, episode index): a rerun reads them instead
+of rendering again, so it scores and times the very same frames.
+
+    python bench/mask_quality.py --threads 1 --frames runs/mask_frames  # results/masks/quality.{md,json}, grid.png
 """
 
 from __future__ import annotations
@@ -68,19 +73,44 @@ def collect(task: str, seed: int, episodes: int, steps: int, action_repeat: int 
     return torch.cat(frames), torch.cat(gts), torch.cat(episode), seg_ms
 
 
-def run_methods(frames: torch.Tensor, methods: list[str]) -> tuple[dict[str, torch.Tensor], dict[str, float]]:
-    """Each method's masks of the stream, and its seconds in total, the methods called in turn on each frame."""
-    transforms = {m: GMMMaskTransform(method=m, warmup_frames=0) for m in methods}
+def run_methods(frames: torch.Tensor, methods: list[str], rounds: int):
+    """Each method's masks of the stream, and its per-frame seconds (wall and thread CPU), min over ``rounds``.
+
+    Each round replays the stream into fresh transforms, the methods called in turn on each frame; a frame's
+    time is the least over the rounds (a call the OS preempted or another process slowed loses to a clean one).
+    """
     masks = {m: [] for m in methods}
-    seconds = dict.fromkeys(methods, 0.0)
-    for frame in frames:
-        for m, t in transforms.items():
-            td = TensorDict(pixels=frame, batch_size=[])
-            t0 = time.perf_counter()
-            out = t(td)["mask"][0]
-            seconds[m] += time.perf_counter() - t0
-            masks[m].append(out)
-    return {m: torch.stack(v) for m, v in masks.items()}, seconds
+    wall = {m: np.full(len(frames), np.inf) for m in methods}
+    cpu = {m: np.full(len(frames), np.inf) for m in methods}
+    total = dict.fromkeys(methods, 0.0)  # wall seconds of every call, for the loaded mean
+    for r in range(rounds):
+        transforms = {m: GMMMaskTransform(method=m, warmup_frames=0) for m in methods}
+        for i, frame in enumerate(frames):
+            for m, t in transforms.items():
+                td = TensorDict(pixels=frame, batch_size=[])
+                c0, t0 = time.thread_time(), time.perf_counter()
+                out = t(td)["mask"][0]
+                t1, c1 = time.perf_counter(), time.thread_time()
+                wall[m][i], cpu[m][i] = min(wall[m][i], t1 - t0), min(cpu[m][i], c1 - c0)
+                total[m] += t1 - t0
+                if r == 0:
+                    masks[m].append(out)
+    times = {m: {"wall_min": float(wall[m].sum()), "cpu_min": float(cpu[m].sum()), "wall_all": total[m] / rounds}
+             for m in methods}
+    return {m: torch.stack(v) for m, v in masks.items()}, times
+
+
+def stream(cache: Path | None, setting: str, task: str, seed: int, episodes: int, steps: int, action_repeat):
+    """``collect``'s stream, read from ``cache`` when recorded there before (else recorded, and saved there)."""
+    path = None if cache is None else cache / f"{setting}_{task}_seed{seed}_{episodes}x{steps}.pt"
+    if path is not None and path.exists():
+        d = torch.load(path)
+        return d["frames"], d["gts"], d["episode"], d.get("segmentation_render_ms")
+    frames, gts, episode, seg_ms = collect(task, seed, episodes, steps, action_repeat)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        torch.save({"frames": frames, "gts": gts, "episode": episode, "segmentation_render_ms": seg_ms}, path)
+    return frames, gts, episode, seg_ms
 
 
 def iou(pred: torch.Tensor, gt: torch.Tensor) -> float:
@@ -133,6 +163,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--robot-episodes", type=int, default=6, help="episodes per seed (robot: 50 steps each)")
     ap.add_argument("--skip", type=int, default=10, help="first frames of each stream not scored (warm-up)")
     ap.add_argument("--threads", type=int, default=1, help="torch and OpenCV threads")
+    ap.add_argument("--rounds", type=int, default=5, help="replays of each stream for the cost (min per frame)")
+    ap.add_argument("--frames", type=Path, default=None,
+                    help="folder of recorded streams: read when there, else recorded and saved there")
     ap.add_argument("--out", type=Path, default=Path("results/masks"))
     args = ap.parse_args(argv)
     settings = args.settings.split(",")
@@ -153,7 +186,7 @@ def main(argv: list[str] | None = None) -> None:
 
     results: dict = {}
     shows = []
-    seconds = dict.fromkeys(methods, 0.0)
+    seconds = {m: {"wall_min": 0.0, "cpu_min": 0.0, "wall_all": 0.0} for m in methods}
     n_frames = 0
     for setting in settings:
         tasks, action_repeat, _ = SETTINGS[setting]
@@ -163,12 +196,14 @@ def main(argv: list[str] | None = None) -> None:
             seg_ms = []
             for s in range(args.seeds):
                 seed = 1000 * s + i  # tasks sharing a model (walker-stand, -walk) get other action sequences
-                frames, gts, episode, ms = collect(task, seed, episodes, steps, action_repeat)
-                masks, secs = run_methods(frames, methods)
-                seg_ms.append(ms)
+                frames, gts, episode, ms = stream(args.frames, setting, task, seed, episodes, steps, action_repeat)
+                masks, secs = run_methods(frames, methods, args.rounds)
+                if ms is not None:
+                    seg_ms.append(ms)
                 n_frames += len(frames)
                 for m in methods:
-                    seconds[m] += secs[m]
+                    for k, v in secs[m].items():
+                        seconds[m][k] += v
                     total, per = score(masks[m], gts, episode, args.skip)
                     rows[m]["iou"].append(round(total, 3))
                     rows[m]["per_episode"].append([round(v, 3) for v in per])
@@ -181,19 +216,22 @@ def main(argv: list[str] | None = None) -> None:
                 rows[m]["per_episode_mean"] = [round(float(v), 3) for v in per.mean(0)]
                 rows[m]["per_episode_worst"] = [round(float(v), 3) for v in per.min(0)]
             results.setdefault(setting, {})[task] = {
-                "frames_per_seed": len(frames), "segmentation_render_ms": round(float(np.mean(seg_ms)), 2), **rows,
+                "frames_per_seed": len(frames),
+                "segmentation_render_ms": round(float(np.mean(seg_ms)), 2) if seg_ms else None, **rows,
             }
             print(setting, task, {m: (rows[m]["mean"], rows[m]["worst"]) for m in methods}, flush=True)
 
-    ms = {m: seconds[m] / max(n_frames, 1) * 1e3 for m in methods}
-    cost = {m: {"ms_per_frame": round(ms[m], 3), f"ratio_to_{BASELINE}": round(ms[m] / ms[BASELINE], 2)}
-            for m in methods}
+    ms = {m: {k: v / max(n_frames, 1) * 1e3 for k, v in seconds[m].items()} for m in methods}
+    cost = {m: {"ms_per_frame": round(ms[m]["wall_min"], 3), "cpu_ms_per_frame": round(ms[m]["cpu_min"], 3),
+                "loaded_ms_per_frame": round(ms[m]["wall_all"], 3),
+                f"ratio_to_{BASELINE}": round(ms[m]["wall_min"] / ms[BASELINE]["wall_min"], 2)} for m in methods}
     argv_used = sys.argv[1:] if argv is None else argv
     meta = {
         "command": f"{env_prefix()}python bench/mask_quality.py {' '.join(argv_used)}".strip(),
         "seeds": args.seeds, "episodes": args.episodes, "steps_per_episode": args.steps,
         "robot_episodes": args.robot_episodes, "warmup_frames_skipped": args.skip, "policy": "uniform random",
         "render_quality": "standard", "image_size": 84, "threads": args.threads, "frames_masked": n_frames,
+        "cost_rounds": args.rounds,
         "load_average_start": [round(v, 2) for v in load_start],
         "load_average_end": [round(v, 2) for v in os.getloadavg()], "wall_s": round(time.time() - t_start),
     }
@@ -220,14 +258,20 @@ def main(argv: list[str] | None = None) -> None:
             cells = [" ".join(f"{a:.2f} ({b:.2f})" for a, b in zip(r[m]["per_episode_mean"], r[m]["per_episode_worst"]))
                      for m in methods]
             lines.append(f"| {setting} | {task} | " + " | ".join(cells) + " |")
-    seg = np.mean([r["segmentation_render_ms"] for by_task in results.values() for r in by_task.values()])
-    lines += ["", (f"Cost per 84x84 frame, the transform call, methods timed in turn on every frame "
-                   f"({n_frames} frames; {args.threads} thread; load average {meta['load_average_start'][0]} at the "
-                   f"start, {meta['load_average_end'][0]} at the end, on 2 shared cores: absolute times are noise, "
-                   f"ratios less so). A segmentation render (GT) took {seg:.2f} ms here."), "",
-              f"| method | ms/frame | x {BASELINE} |", "|---|---:|---:|"]
+    seg = [r["segmentation_render_ms"] for by_task in results.values() for r in by_task.values()]
+    seg = [v for v in seg if v is not None]
+    seg_line = f" A segmentation render (GT) took {np.mean(seg):.2f} ms when the streams were recorded." if seg else ""
+    lines += ["", (f"Cost per 84x84 frame, the transform call: every stream replayed {args.rounds} times into fresh "
+                   f"transforms, the methods called in turn on each frame, each frame's time the least over the "
+                   f"replays ({n_frames} frames; {args.threads} thread; load average {meta['load_average_start'][0]} "
+                   f"at the start, {meta['load_average_end'][0]} at the end, on 2 shared cores). ms/frame: that "
+                   "least wall time, summed over frames; CPU: the thread's CPU time, likewise; loaded: the mean "
+                   f"wall time of every call, what this load gave.{seg_line}"), "",
+              f"| method | ms/frame | CPU ms/frame | loaded ms/frame | x {BASELINE} |", "|---|---:|---:|---:|---:|"]
     for m in methods:
-        lines.append(f"| {m} | {cost[m]['ms_per_frame']:.3f} | {cost[m][f'ratio_to_{BASELINE}']:.2f} |")
+        c = cost[m]
+        lines.append(f"| {m} | {c['ms_per_frame']:.3f} | {c['cpu_ms_per_frame']:.3f} | "
+                     f"{c['loaded_ms_per_frame']:.3f} | {c[f'ratio_to_{BASELINE}']:.2f} |")
     write_results(args.out / "quality", {"meta": meta, "cost": cost, "results": results}, lines)
     draw_grid(shows, methods, args.out / "grid.png")
 

@@ -18,6 +18,7 @@ from torchrl_pqda.envs.dmc import make_env, pixel_physics
 from torchrl_pqda.transforms.gmm_mask import GMMMaskTransform
 from torchrl_pqda.transforms.gt_mask import GTMaskTransform, segmentation_mask
 from torchrl_pqda.transforms.mask_models import ColourChangeModel
+from torchrl_pqda.transforms.mask_models.colour_change import fill_holes
 
 H = W = 48
 SIDE = 8
@@ -372,6 +373,19 @@ def test_colour_methods_need_rgb(method):
 def test_colour_change_model_validation(kwargs, match):
     with pytest.raises(ValueError, match=match):
         ColourChangeModel(**kwargs)
+
+
+def test_fill_holes_fills_small_enclosed_holes_only():
+    mask = np.zeros((20, 20), np.uint8)
+    mask[1:19, 1:19] = 1
+    mask[3:5, 3:5] = 0  # a 4-pixel hole
+    mask[8:16, 8:16] = 0  # a 64-pixel hole
+    mask[0:1, 10:12] = 0  # background on the border: not a hole
+    mask[1:3, 10:12] = 0  # ... nor what touches it
+    filled = fill_holes(mask, max_area=10)  # the holes together exceed max_area: each is judged alone
+    assert filled[3:5, 3:5].all() and not filled[8:16, 8:16].any() and not filled[0:3, 10:12].any()
+    assert (filled >= mask).all() and int(filled.sum()) == int(mask.sum()) + 4
+    assert int(fill_holes(mask, max_area=100).sum()) == int(mask.sum()) + 4 + 64
 
 
 def test_mog2_takes_greyscale():
