@@ -5,7 +5,8 @@
 
 Each path is searched recursively for
 - run directories of ``recipes/pqda_sac.py`` (``<run_dir>/scalars/eval/return_<mode>.csv``, the csv logger's
-  files; the preset, task and seed come from ``<run_dir>/hydra/.hydra/config.yaml``), and
+  files; the preset, task and seed come from ``<run_dir>/config.yaml``, the recipe's copy, or from hydra's
+  ``<run_dir>/hydra/.hydra/config.yaml`` for older runs), and
 - ``episodes.csv`` files of ``recipes/eval_cvdmc.py`` (``make eval-cvdmc`` over the sweep's checkpoints); the
   video and colour source of each mode they record goes under the final table (episodes of one mode evaluated on
   different sources are refused: their returns cannot be averaged).
