@@ -28,7 +28,7 @@ budget:
 seed: 0
 device: auto
 precision: auto
-threads: null
+threads: 1
 run_dir: runs/pqda-cartpole-swingup-s0
 resume: false
 env:
@@ -79,6 +79,7 @@ collect:
   seed_frames: 8000
   burst_updates: 1000
   frames_per_batch: 1
+  workers: 1
   utd: 1.0
 mask:
   kind: gmm
@@ -164,6 +165,7 @@ method:
       beta: 0.9
       every: 2
       tau: 0.005
+      separate: true
     sgqn:
       _target_: torchrl_pqda.agents.sgqn.add_sgqn
       quantile: 0.98
@@ -171,6 +173,7 @@ method:
       lr: 0.0003
       beta: 0.9
       every: 2
+      separate: true
       seed: 0
     smg:
       _target_: torchrl_pqda.agents.smg.add_smg
