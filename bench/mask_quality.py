@@ -24,7 +24,7 @@ gave) and the ratio to ``mog2`` (OpenCV's MOG2, the paper's mask). The load aver
 ``--frames DIR`` keeps the recorded streams (frames, ground truth, episode index): a rerun reads them instead
 of rendering again, so it scores and times the very same frames.
 
-    python bench/mask_quality.py --threads 1 --frames runs/mask_frames  # results/masks/quality.{md,json}, grid.png
+    python bench/mask_quality.py --threads 1 --seeds 9 --frames runs/mask_frames  # results/masks/quality.{md,json}, grid.png
 """
 
 from __future__ import annotations

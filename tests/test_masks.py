@@ -269,6 +269,42 @@ def test_colour_change_finds_target_replaced_each_episode():
         assert m.sum() < 1.5 * wanted.sum(), t
 
 
+def test_colour_change_marks_nothing_once_the_mover_leaves():
+    # The cart driven out of view: Otsu alone splits the background in two; min_rate keeps the mask empty.
+    background = np.zeros((32, 32, 3), np.uint8)
+    background[..., 2] = 120
+    background[20:, :, 1] = 60  # a floor, another colour, that the square never crosses
+    kwargs = {"mean_frames": 0, "step": 255}  # the background follows each frame: change = this frame's motion
+    model, old = ColourChangeModel(**kwargs), ColourChangeModel(min_rate=0.0, **kwargs)
+    for t in range(40):
+        frame = background.copy()
+        if t < 30:
+            x = 3 * t % 24
+            frame[10:18, x : x + 8] = (230, 150, 60)
+        mask, old_mask = model.apply(frame), old.apply(frame)
+    assert mask.sum() == 0 and old_mask[:20].all()
+
+
+def test_colour_change_keeps_a_slow_body_with_a_fast_tip():
+    # Finger-spin's first episode: the body's colour changes in ~1/5 of its appearances, a small tip's in all.
+    # On the rates themselves Otsu splits the tip from the rest and drops the body; rate_power 0.8 keeps it.
+    rng = np.random.default_rng(0)
+    kwargs = {"mean_frames": 0, "step": 255}  # the background follows each frame: change = this frame's motion
+    model, linear = ColourChangeModel(**kwargs), ColourChangeModel(rate_power=1.0, **kwargs)
+    for t in range(80):
+        frame = np.zeros((84, 84, 3), np.uint8)
+        frame[..., 2] = 110
+        x = 10 + 4 * (t % 8)  # a 10x35 body sliding right by 4 px a frame, then back
+        frame[20:30, x : x + 35] = (200, 140, 80)
+        y, z = rng.integers(40, 78, size=2)
+        frame[y : y + 6, z : z + 6] = (240, 70, 30)  # a 6x6 tip jumping anywhere
+        mask, linear_mask = model.apply(frame), linear.apply(frame)
+    body = np.zeros((84, 84), bool)
+    body[20:30, x : x + 35] = True
+    assert mask[body].all() and mask.sum() == 350 + 36
+    assert not linear_mask[body].any() and linear_mask.sum() == 36
+
+
 # -- errors ----------------------------------------------------------------------------------------------------
 
 
@@ -368,7 +404,8 @@ def test_colour_methods_need_rgb(method):
 @pytest.mark.parametrize(
     "kwargs, match",
     [({"change_threshold": 0}, "change_threshold"), ({"levels": 0}, "levels"), ({"step": 0}, "step"),
-     ({"mean_frames": -1}, "mean_frames"), ({"max_hole": 1.5}, "shares")],
+     ({"mean_frames": -1}, "mean_frames"), ({"max_hole": 1.5}, "shares"), ({"min_rate": 1.0}, "min_rate"),
+     ({"rate_power": 0}, "rate_power"), ({"rate_power": 2}, "rate_power")],
 )
 def test_colour_change_model_validation(kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -10,16 +10,22 @@ import numpy as np
 __all__ = ["ColourChangeModel", "fill_holes", "otsu_split"]
 
 
-def otsu_split(levels: np.ndarray) -> np.ndarray:
+def otsu_split(levels: np.ndarray, floor: float = 0.0) -> np.ndarray:
     """Otsu's split of a uint8 image: 1 where a pixel is above the cut maximising between-class variance.
+
+    ``floor``: the cut is at least this level, so an image with nothing above it is all 0 (Otsu alone always
+    splits, even an image of one class).
 
     Examples:
         >>> import numpy as np
         >>> levels = np.array([[1, 1, 2, 40], [1, 2, 45, 1]], np.uint8)
         >>> otsu_split(levels).tolist()
         [[0, 0, 0, 1], [0, 0, 1, 0]]
+        >>> int(otsu_split(np.array([[0, 1, 2, 3]], np.uint8)).sum()), int(otsu_split(levels * 0 + 2, 3).sum())
+        (2, 0)
     """
-    return cv2.threshold(levels, 0, 1, cv2.THRESH_BINARY | cv2.THRESH_OTSU)[1]
+    cut = max(cv2.threshold(levels, 0, 1, cv2.THRESH_BINARY | cv2.THRESH_OTSU)[0], floor)
+    return (levels > cut).view(np.uint8)
 
 
 def fill_holes(mask: np.ndarray, max_area: int) -> np.ndarray:
@@ -72,9 +78,13 @@ class ColourChangeModel:
        and a white table differ) the model counts the pixels seen and the pixels changed, over every frame it
        was fed, episodes included. The counts are pooled with the neighbouring chromaticity bins (3x3) and a
        frame in which fewer than ``min_changed`` of the pixels changed is not counted (a still scene says
-       nothing about colours). A colour's *change rate* is changed / seen, in 64 levels; a frame's pixels are split by
-       Otsu's threshold on their colours' rate levels, and the high side is the mask. Enclosed background holes up to ``max_hole`` of the frame are then filled (a
-       hinge cap that never moves, inside a moving part).
+       nothing about colours). A colour's *change rate* is changed / seen. A frame's pixels are split by Otsu's
+       threshold on their colours' rates, raised to ``rate_power`` (in 64 levels), and the high side is the mask.
+       The power (< 1) compresses high rates, so a small part that moves far faster than the rest of the body (a
+       finger's tip) does not pull the split above the body. A colour changed in fewer than ``min_rate`` of its
+       appearances is never foreground: with no moving object in view (a cart driven out of the frame), Otsu would
+       otherwise split the background itself in two. Enclosed background holes up to ``max_hole`` of the frame are
+       then filled (a hinge cap that never moves, inside a moving part).
 
     Why across episodes: an object re-placed at each reset but still within an episode (a reach target, a box)
     differs from the background learnt in earlier episodes, so its colour gains change counts episode after
@@ -88,6 +98,8 @@ class ColourChangeModel:
         mean_frames: frames the background is the running mean of before the median updates start.
         min_changed: share of a frame's pixels that must have changed for the frame to update the counts.
         max_hole: largest enclosed hole filled, as a share of the frame's pixels.
+        min_rate: change rate below which a colour is never foreground.
+        rate_power: power of the change rates Otsu's split sees (1: the rates themselves).
 
     Examples:
         >>> import numpy as np
@@ -115,6 +127,8 @@ class ColourChangeModel:
         mean_frames: int = 20,
         min_changed: float = 0.003,
         max_hole: float = 0.006,
+        min_rate: float = 0.05,
+        rate_power: float = 0.8,
     ):
         if not 0 < change_threshold < 255:
             raise ValueError(f"change_threshold must be in (0, 255), got {change_threshold}.")
@@ -126,8 +140,14 @@ class ColourChangeModel:
             raise ValueError(f"mean_frames must be >= 0, got {mean_frames}.")
         if not 0 <= min_changed < 1 or not 0 <= max_hole < 1:
             raise ValueError(f"min_changed and max_hole are shares in [0, 1), got {min_changed} and {max_hole}.")
+        if not 0 <= min_rate < 1:
+            raise ValueError(f"min_rate must be in [0, 1), got {min_rate}.")
+        if not 0 < rate_power <= 1:
+            raise ValueError(f"rate_power must be in (0, 1], got {rate_power}.")
         self.change_threshold, self.levels, self.step, self.mean_frames = change_threshold, levels, step, mean_frames
         self.min_changed, self.max_hole = min_changed, max_hole
+        self.rate_power = rate_power
+        self._min_level = min_rate**rate_power * self._RATE_LEVELS  # min_rate on the scale Otsu splits
         self._lut = self._colour_lut(levels)
         # per colour bin: pixels seen (in counted frames), and of those, pixels changed from their background
         self._counts = np.zeros((self._CHROMA * self._CHROMA * levels, 2), np.float32)
@@ -172,10 +192,10 @@ class ColourChangeModel:
         return changed
 
     def _rates(self) -> np.ndarray:
-        """Each colour bin's change rate (counts pooled over 3x3 chromaticity bins), in 64 uint8 levels."""
+        """Each colour bin's change rate (counts pooled over 3x3 chromaticity bins) to ``rate_power``, in 64 levels."""
         side = (self._CHROMA, self._CHROMA, 2 * self.levels)
         counts = cv2.blur(self._counts.reshape(side), (3, 3), borderType=cv2.BORDER_CONSTANT).reshape(-1, 2)
-        rate = counts[:, 1] / np.maximum(counts[:, 0], 1e-6)
+        rate = (counts[:, 1] / np.maximum(counts[:, 0], 1e-6)) ** self.rate_power
         return np.minimum(rate * self._RATE_LEVELS, self._RATE_LEVELS - 1).astype(np.uint8)
 
     def apply(self, frame: np.ndarray) -> np.ndarray:
@@ -188,5 +208,5 @@ class ColourChangeModel:
             n = self._counts.shape[0]
             self._counts[:, 0] += np.bincount(bins.ravel(), minlength=n)
             self._counts[:, 1] += np.bincount(bins[changed], minlength=n)
-        mask = otsu_split(self._rates()[bins])  # Otsu over the frame's pixels, by their colour's rate
+        mask = otsu_split(self._rates()[bins], self._min_level)  # Otsu over the frame's pixels, by their colour's rate
         return fill_holes(mask, int(self.max_hole * mask.size))
