@@ -146,7 +146,7 @@ class ColourChangeModel:
             raise ValueError(f"rate_power must be in (0, 1], got {rate_power}.")
         self.change_threshold, self.levels, self.step, self.mean_frames = change_threshold, levels, step, mean_frames
         self.min_changed, self.max_hole = min_changed, max_hole
-        self.rate_power = rate_power
+        self.min_rate, self.rate_power = min_rate, rate_power
         self._min_level = min_rate**rate_power * self._RATE_LEVELS  # min_rate on the scale Otsu splits
         self._lut = self._colour_lut(levels)
         # per colour bin: pixels seen (in counted frames), and of those, pixels changed from their background
