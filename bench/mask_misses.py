@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 from _timing import write_results  # bench/_timing.py, beside this script
-from mask_quality import SETTINGS, stream
+from mask_quality import SETTINGS, stream, stream_seed
 
 from torchrl_pqda.transforms.mask_models import ColourChangeModel
 
@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> None:
     agent, missed, seen, colour = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, 3))
     rates, union = [], 0
     for s in range(args.seeds):
-        seed = 1000 * s + i  # as bench/mask_quality.py
+        seed = stream_seed(s, i)
         frames, gts, _, _ = stream(args.frames, args.setting, args.task, seed, episodes, steps, action_repeat)
         model = ColourChangeModel()
         for k, (frame, gt) in enumerate(zip(frames.permute(0, 2, 3, 1).numpy(), gts.numpy().astype(bool))):

@@ -17,12 +17,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 from pathlib import Path
 
 import numpy as np
 from _timing import write_results  # bench/_timing.py, beside this script
-from mask_quality import SETTINGS, stream
+from mask_quality import SETTINGS, stream, stream_path, stream_seed
 
 from torchrl_pqda.transforms.mask_models import ColourChangeModel
 
@@ -71,11 +72,11 @@ def main(argv: list[str] | None = None) -> None:
         for i, task in enumerate(tasks):
             ious = {name: [] for name in configs}
             for s in range(args.seeds):
-                path = args.frames / f"{setting}_{task}_seed{1000 * s + i}_{episodes}x{steps}.pt"
-                if not path.exists():
-                    raise SystemExit(f"{path} is not recorded: run bench/mask_quality.py --frames {args.frames} "
-                                     f"--seeds {args.seeds} first")
-                frames, gts, episode, _ = stream(args.frames, setting, task, 1000 * s + i, episodes, steps, action_repeat)
+                seed = stream_seed(s, i)
+                if not stream_path(args.frames, setting, task, seed, episodes, steps).exists():
+                    raise SystemExit(f"{setting} {task} seed {seed} is not recorded in {args.frames}: run "
+                                     f"bench/mask_quality.py --frames {args.frames} --seeds {args.seeds} first")
+                frames, gts, episode, _ = stream(args.frames, setting, task, seed, episodes, steps, action_repeat)
                 frames = np.ascontiguousarray(frames.permute(0, 2, 3, 1).numpy())
                 gts, episode = gts.numpy().astype(bool), episode.numpy()
                 for name, kwargs in configs.items():
@@ -89,7 +90,7 @@ def main(argv: list[str] | None = None) -> None:
                     "worst_from_episode_2": round(float(later.min()), 4),
                 }
             print(setting, task, {n: results[n][f"{setting} {task}"]["worst"] for n in configs}, flush=True)
-    command = f"python bench/mask_params.py {' '.join(sys.argv[1:] if argv is None else argv)}"
+    command = f"python bench/mask_params.py {shlex.join(sys.argv[1:] if argv is None else argv)}"
     lines = [f"`{command}`", "",
              (f"`colour_change` (`ColourChangeModel`) per configuration, on the streams of `bench/mask_quality.py` "
               f"({args.seeds} seeds per task; IoU pooled over each stream after its first {args.skip} frames). "

@@ -100,9 +100,20 @@ def run_methods(frames: torch.Tensor, methods: list[str], rounds: int):
     return {m: torch.stack(v) for m, v in masks.items()}, times
 
 
+def stream_seed(s: int, task_index: int) -> int:
+    """The seed of a setting's ``s``-th stream of its ``task_index``-th task: tasks sharing a model (walker-stand,
+    -walk) get other action sequences."""
+    return 1000 * s + task_index
+
+
+def stream_path(cache: Path, setting: str, task: str, seed: int, episodes: int, steps: int) -> Path:
+    """Where ``stream`` records a stream under ``cache``."""
+    return cache / f"{setting}_{task}_seed{seed}_{episodes}x{steps}.pt"
+
+
 def stream(cache: Path | None, setting: str, task: str, seed: int, episodes: int, steps: int, action_repeat):
     """``collect``'s stream, read from ``cache`` when recorded there before (else recorded, and saved there)."""
-    path = None if cache is None else cache / f"{setting}_{task}_seed{seed}_{episodes}x{steps}.pt"
+    path = None if cache is None else stream_path(cache, setting, task, seed, episodes, steps)
     if path is not None and path.exists():
         d = torch.load(path)
         return d["frames"], d["gts"], d["episode"], d.get("segmentation_render_ms")
@@ -195,7 +206,7 @@ def main(argv: list[str] | None = None) -> None:
             rows = {m: {"iou": [], "per_episode": []} for m in methods}
             seg_ms = []
             for s in range(args.seeds):
-                seed = 1000 * s + i  # tasks sharing a model (walker-stand, -walk) get other action sequences
+                seed = stream_seed(s, i)
                 frames, gts, episode, ms = stream(args.frames, setting, task, seed, episodes, steps, action_repeat)
                 masks, secs = run_methods(frames, methods, args.rounds)
                 if ms is not None:
