@@ -1,16 +1,18 @@
 #!/usr/bin/env bash
 # The three-seed study's report (issue 19), one command, once recipes/study.sh's runs exist. Re-running it
 # continues: policies already exported and evaluated are kept.
+#   0. keeps each finished run's config, csv scalars and log (without its progress bars) under $OUT/runs
+#      (recipes/keep_runs.py): small files, so the report can be rebuilt once the run dirs are gone;
 #   1. exports every finished run's policy (recipes/export_policy.py --finished-only: encoder and actor, bf16,
 #      <= 8 MB) to $POLICIES/<task>/<preset>-s<seed>.pt, with $POLICIES/<task>/manifest.json;
 #   2. evaluates each policy (recipes/eval_cvdmc.py) on train, color_easy, color_hard, video_easy, video_hard and the
 #      four CVDMC modes, $EPISODES episodes each, on DMC-GB's data found as the tests find it ($PQDA_DMCGB_ROOT, else
 #      data/dmcgb, else ../shared/data/dmcgb beside the repository; none found: it stops), $JOBS policies at a
-#      time, one thread each, into $OUT/eval/<task>/<preset>-s<seed>/ (a policy whose episodes.csv is newer is
-#      skipped);
-#   3. aggregates the runs' learning curves and those episodes (recipes/aggregate.py) into $OUT: summary.md
+#      time, one thread each, into $OUT/eval/<task>/<preset>-s<seed>/ (a policy not newer than its episodes.csv
+#      is skipped: a fresh clone gives both the same time);
+#   3. aggregates the kept runs' learning curves and those episodes (recipes/aggregate.py) into $OUT: summary.md
 #      (mean ± std over seeds and IQM [95 % stratified-bootstrap CI]), final.csv, curves.csv, curves.png (band
-#      over seeds), runs.csv; $OUT/walltime.md (each run's wall time, from recipes/study.sh's logs); and
+#      over seeds), runs.csv; $OUT/walltime.md (each run's wall time, from the kept logs); and
 #      $OUT/commands.md, every command it ran.
 #
 #   RUNS=../study/runs/study recipes/study_report.sh      # the study's runs (from a checkout beside /work/study)
@@ -38,11 +40,15 @@ log() { { printf '   '; printf ' %q' "$@"; echo; } >> "$COMMANDS"; echo "+ $*"; 
 ROOT=$("$PY" -c "from torchrl_pqda.data.dmcgb import find_root; r = find_root(); print(r or '')")
 [ -n "$ROOT" ] || { echo "no DMC-GB data (\$PQDA_DMCGB_ROOT, data/dmcgb, ../shared/data/dmcgb): make data" >&2; exit 1; }
 shopt -s nullglob
+KEPT="$OUT/runs"
 runs=("$RUNS"/*/checkpoint.pt)
-[ ${#runs[@]} -gt 0 ] || { echo "no runs with a checkpoint under $RUNS" >&2; exit 1; }
+[ ${#runs[@]} -gt 0 ] || [ -d "$KEPT" ] || { echo "no runs with a checkpoint under $RUNS, none kept in $KEPT" >&2; exit 1; }
 
-# 1. policies of the finished runs
-log "$PY" recipes/export_policy.py "${runs[@]%/checkpoint.pt}" --out-dir "$POLICIES" --finished-only --skip-current
+# 0. and 1. the finished runs' logs and policies
+if [ ${#runs[@]} -gt 0 ]; then
+  log "$PY" recipes/keep_runs.py "${runs[@]%/checkpoint.pt}" --out "$KEPT" --finished-only
+  log "$PY" recipes/export_policy.py "${runs[@]%/checkpoint.pt}" --out-dir "$POLICIES" --finished-only --skip-current
+fi
 
 # 2. each policy over the nine modes, JOBS at a time
 policies=("$POLICIES"/*/*.pt)
@@ -50,7 +56,7 @@ name_of() { echo "$(basename "$(dirname "$1")")/$(basename "$1" .pt)"; }  # <tas
 todo=()
 for p in "${policies[@]}"; do
   done_csv="$OUT/eval/$(name_of "$p")/episodes.csv"
-  if [ -f "$done_csv" ] && [ "$done_csv" -nt "$p" ]; then echo "$p: evaluated ($done_csv), skipped"; else todo+=("$p"); fi
+  if [ -f "$done_csv" ] && ! [ "$p" -nt "$done_csv" ]; then echo "$p: evaluated ($done_csv), skipped"; else todo+=("$p"); fi
 done
 eval_one() {  # $1 = policy file
   local name; name=$(name_of "$1"); mkdir -p "$OUT/eval/$name"
@@ -66,8 +72,8 @@ if [ ${#todo[@]} -gt 0 ]; then
 fi
 
 # 3. the tables, curves and wall times
-log "$PY" recipes/aggregate.py "$RUNS" "$OUT/eval" --out "$OUT" --band std --title "three-seed study (issue 19)"
-"$PY" - "$RUNS" "$OUT/walltime.md" <<'EOF'
+log "$PY" recipes/aggregate.py "$KEPT" "$OUT/eval" --out "$OUT" --band std --title "three-seed study (issue 19)"
+"$PY" - "$KEPT" "$OUT/walltime.md" <<'EOF'
 import re, sys
 from datetime import datetime
 from pathlib import Path
@@ -95,7 +101,9 @@ for log in sorted(runs.glob("*.log")):
             open_segments += 1
     note = f"{open_segments} segment(s) without an end line: their progress bar's last elapsed time" if open_segments else ""
     rows.append(f"| {log.stem} | {sum(m.group(2) == 'start' for m in marks)} | {int(total // 3600)}:{int(total % 3600 // 60):02d} | {finished} | {note} |")
-out.write_text(f"Wall time per run (recipes/study.sh's logs in {runs}; two runs at a time on 2 shared cores)\n\n"
+rows += [f"| {d.name} | | | | no log kept (see {runs / 'README.md'}) |" for d in sorted(runs.iterdir())
+         if d.is_dir() and not d.with_name(d.name + ".log").is_file()]
+out.write_text(f"Wall time per run (recipes/study.sh's logs, kept in {runs}; two runs at a time on 2 shared cores)\n\n"
                + "\n".join(rows) + "\n")
 print(out.read_text())
 EOF

@@ -1,0 +1,65 @@
+"""recipes/keep_runs.py: a finished run's config, scalars and log, without its progress bars, read back as a run."""
+
+import runpy
+from pathlib import Path
+
+import pytest
+
+from torchrl_pqda.run_logs import read_eval_points
+
+KEEP = runpy.run_path(str(Path(__file__).parents[1] / "recipes" / "keep_runs.py"))
+
+LOG = ("2026-12-20T13:36:23Z start runs/study/pqda-s1 resume=false\n"
+       "precision=auto: the encoder computes in torch.bfloat16 on cpu\n"
+       "pqda:   0%|  | 8/100 [00:00<17:28, 95.41frame/s]\rpqda:  50%|  | 50/100 [01:02:03<1:00, 9frame/s]\r"
+       "2026-12-20T15:00:00Z stopped (exit 137); run this script again to continue\n"
+       "2026-12-20T15:01:00Z start runs/study/pqda-s1 resume=true\n"
+       "pqda:  90%|  | 90/100 [00:10<00:01, 9frame/s]\rpqda: 100%|  | 100/100 [00:20<00:00, 9frame/s]\n"
+       "2026-12-20T15:02:00Z finished\n")
+
+
+def make_run(root: Path, name: str = "pqda-s1", finished: bool = True) -> Path:
+    run = root / name
+    (run / "hydra" / ".hydra").mkdir(parents=True)
+    (run / "hydra" / ".hydra" / "config.yaml").write_text("algo:\n  name: pqda\nenv:\n  task: cartpole-swingup\nseed: 1\n")
+    for group, scalar, lines in (("eval", "return_train", "4000,100.5\n8000,200.0\n"), ("train", "q_mean", "64,1.5\n")):
+        (run / "scalars" / group).mkdir(parents=True)
+        (run / "scalars" / group / f"{scalar}.csv").write_text(lines)
+    (run / "checkpoint.pt").write_bytes(b"not kept")
+    (root / f"{name}.log").write_text(LOG)
+    if finished:
+        (root / f"{name}.finished").touch()
+    return run
+
+
+def test_kept_run_reads_back_as_the_run(tmp_path):
+    run = make_run(tmp_path / "runs")
+    KEEP["main"]([str(run), "--out", str(tmp_path / "kept")])
+    kept = tmp_path / "kept" / "pqda-s1"
+    assert sorted(str(p.relative_to(kept)) for p in kept.rglob("*") if p.is_file()) == [
+        "config.yaml", "scalars/eval/return_train.csv", "scalars/train/q_mean.csv"]  # no checkpoint
+    strip = lambda points: [{k: v for k, v in p.items() if k != "run"} for p in points]
+    assert strip(read_eval_points([kept])) == strip(read_eval_points([run]))
+    assert read_eval_points([kept])[1]["return"] == 200.0
+
+
+def test_log_keeps_each_segments_last_bar_only():
+    lines = KEEP["condense_log"](LOG).splitlines()
+    assert [line for line in lines if "frame/s" in line] == [
+        "pqda:  50%|  | 50/100 [01:02:03<1:00, 9frame/s]", "pqda: 100%|  | 100/100 [00:20<00:00, 9frame/s]"]
+    assert lines[0].endswith("start runs/study/pqda-s1 resume=false") and lines[-1].endswith("finished")
+    assert "precision=auto: the encoder computes in torch.bfloat16 on cpu" in lines
+    assert lines.index("pqda:  50%|  | 50/100 [01:02:03<1:00, 9frame/s]") == lines.index(
+        next(line for line in lines if "stopped" in line)) - 1
+
+
+def test_unfinished_runs_are_skipped_and_bad_runs_refused(tmp_path):
+    runs = tmp_path / "runs"
+    done, running = make_run(runs, "sac-s1"), make_run(runs, "svea-s1", finished=False)
+    kept = KEEP["main"]([str(done), str(running), "--out", str(tmp_path / "kept"), "--finished-only"])
+    assert [p.name for p in kept] == ["sac-s1"] and (tmp_path / "kept" / "sac-s1.log").is_file()
+    (done / "hydra" / ".hydra" / "config.yaml").unlink()
+    with pytest.raises(FileNotFoundError, match="no saved config"):
+        KEEP["main"]([str(done), "--out", str(tmp_path / "kept")])
+    with pytest.raises(FileNotFoundError, match="no such run directory"):
+        KEEP["main"]([str(runs / "drq-s1"), "--out", str(tmp_path / "kept")])
