@@ -109,8 +109,9 @@ def test_find_root_takes_the_env_variable_then_the_shared_folder(monkeypatch, tm
         dmcgb.find_root()
     monkeypatch.delenv(dmcgb.ENV_VAR)
     found = dmcgb.find_root()
-    expected = next((ROOT / p for p in dmcgb.SEARCH if (ROOT / p).is_dir()), None)
-    assert found == expected  # relative to the repository, wherever the checkout is
+    expected = next(((ROOT / p).resolve() for p in dmcgb.SEARCH if (ROOT / p).is_dir()), None)
+    assert found == expected  # relative to the repository, wherever the checkout is, without '..'
+    assert found is None or ".." not in found.parts
 
 
 def test_no_test_or_bench_hard_codes_where_the_data_is():

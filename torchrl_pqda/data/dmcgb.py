@@ -57,7 +57,8 @@ def layout_files() -> list[str]:
 
 def find_root() -> Path | None:
     """The DMC-GB data root of this checkout: ``$PQDA_DMCGB_ROOT``, else the first of :data:`SEARCH` (relative
-    to the repository root) that exists, else ``None``.
+    to the repository root) that exists, resolved (two checkouts beside it name it alike, so their evaluations
+    record the same source), else ``None``.
 
     Raises:
         FileNotFoundError: ``$PQDA_DMCGB_ROOT`` is set to something that is not a folder.
@@ -68,7 +69,7 @@ def find_root() -> Path | None:
             raise FileNotFoundError(f"${ENV_VAR}={str(root)!r} is not a folder")
         return root
     repo = Path(__file__).resolve().parents[2]
-    return next((repo / p for p in SEARCH if (repo / p).is_dir()), None)
+    return next(((repo / p).resolve() for p in SEARCH if (repo / p).is_dir()), None)
 
 
 def verify(root: str | os.PathLike, *, counts: dict[str, int] | None = None) -> list[str]:
