@@ -11,8 +11,8 @@ repository alone:
   last one (its elapsed time is the segment's wall time when the segment has no end line).
 
 Usage:
-    python recipes/keep_runs.py runs/study/pqda-s1 runs/study/sac-s1 --out results/study/runs
-    python recipes/keep_runs.py runs/study/*-s*/ --out results/study/runs --finished-only
+    python recipes/keep_runs.py runs/study/pqda-s1 runs/study/sac-s1 --out results/study/logs
+    python recipes/keep_runs.py runs/study/*-s*/ --out results/study/logs --finished-only
 """
 
 from __future__ import annotations
@@ -76,7 +76,7 @@ def keep_run(run_dir: Path, out: Path) -> Path:
 def main(argv: list[str] | None = None) -> list[Path]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("runs", nargs="+", help="run directories")
-    p.add_argument("--out", default="results/study/runs", help="where the kept runs go")
+    p.add_argument("--out", default="results/study/logs", help="where the kept runs go")
     p.add_argument("--finished-only", action="store_true",
                    help="skip runs without recipes/study.sh's <run_dir>.finished beside them")
     args = p.parse_args(argv)

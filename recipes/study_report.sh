@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The three-seed study's report (issue 19), one command, once recipes/study.sh's runs exist. Re-running it
 # continues: policies already exported and evaluated are kept.
-#   0. keeps each finished run's config, csv scalars and log (without its progress bars) under $OUT/runs
+#   0. keeps each finished run's config, csv scalars and log (without its progress bars) under $OUT/logs
 #      (recipes/keep_runs.py): small files, so the report can be rebuilt once the run dirs are gone;
 #   1. exports every finished run's policy (recipes/export_policy.py --finished-only: encoder and actor, bf16,
 #      <= 8 MB) to $POLICIES/<task>/<preset>-s<seed>.pt, with $POLICIES/<task>/manifest.json;
@@ -40,7 +40,7 @@ log() { { printf '   '; printf ' %q' "$@"; echo; } >> "$COMMANDS"; echo "+ $*"; 
 ROOT=$("$PY" -c "from torchrl_pqda.data.dmcgb import find_root; r = find_root(); print(r or '')")
 [ -n "$ROOT" ] || { echo "no DMC-GB data (\$PQDA_DMCGB_ROOT, data/dmcgb, ../shared/data/dmcgb): make data" >&2; exit 1; }
 shopt -s nullglob
-KEPT="$OUT/runs"
+KEPT="$OUT/logs"  # not runs/: .gitignore ignores every runs/ folder
 runs=("$RUNS"/*/checkpoint.pt)
 [ ${#runs[@]} -gt 0 ] || [ -d "$KEPT" ] || { echo "no runs with a checkpoint under $RUNS, none kept in $KEPT" >&2; exit 1; }
 
