@@ -27,8 +27,9 @@ def test_defaults_are_dmcgb_init_log_std_squash_input_scaling_and_trunk_end():
     enc = agent.encoder.module
     convs = [m for m in enc.convs if isinstance(m, nn.Conv2d)]
     for conv in convs:  # delta-orthogonal: only the kernel centre is non-zero, orthogonal with ReLU gain
-        centre = conv.weight[:, :, 1, 1]
-        assert conv.weight.abs().sum() == centre.abs().sum() and conv.bias.abs().sum() == 0
+        centre, off_centre = conv.weight[:, :, 1, 1], conv.weight.detach().clone()
+        off_centre[:, :, 1, 1] = 0  # (two float sums in different orders need not be equal: compare zeros)
+        assert torch.count_nonzero(off_centre) == 0 and torch.count_nonzero(conv.bias) == 0
         assert orthogonal(centre, gain2=2.0)
     assert isinstance(enc.convs[-2], nn.Conv2d)  # no ReLU after the last conv, then Flatten
     assert enc.pixel_offset == 0.0  # pixels / 255
