@@ -22,9 +22,9 @@ import re
 import shutil
 from pathlib import Path
 
-from torchrl_pqda.run_logs import CONFIG_FILES
+from torchrl_pqda.run_logs import find_config
 
-BAR = re.compile(r"\d+/\d+ \[[\d:]+<")  # a tqdm bar: "1234/100000 [01:23<45:06"
+BAR = re.compile(r"^.*?\d+/\d+ \[[\d:]+<[^\]]*\]")  # a tqdm bar: "pqda: 1%| | 1234/100000 [01:23<45:06, ...]"
 STAMP = re.compile(r"^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ (start|finished|stopped)")
 
 
@@ -33,9 +33,9 @@ def condense_log(text: str) -> str:
     and at the end."""
     out, last_bar = [], None
     for piece in re.split(r"[\r\n]+", text):
-        if BAR.search(piece):
-            last_bar = piece.strip()
-            continue
+        bar = BAR.match(piece)
+        if bar:
+            last_bar, piece = bar.group().strip(), piece[bar.end():]  # what follows the bar on its line stays
         if STAMP.match(piece) and last_bar is not None:
             out.append(last_bar)
             last_bar = None
@@ -52,9 +52,7 @@ def keep_run(run_dir: Path, out: Path) -> Path:
     Raises:
         FileNotFoundError: the run has no saved config or no csv scalars.
     """
-    config = next((run_dir / c for c in CONFIG_FILES if (run_dir / c).is_file()), None)
-    if config is None:
-        raise FileNotFoundError(f"run {str(run_dir)!r} has no saved config (looked for {list(CONFIG_FILES)})")
+    config = find_config(run_dir)
     scalars = sorted((run_dir / "scalars").rglob("*.csv"))
     if not scalars:
         raise FileNotFoundError(f"run {str(run_dir)!r} has no csv scalars under scalars/: is it a csv-logged run?")
@@ -80,6 +78,7 @@ def main(argv: list[str] | None = None) -> list[Path]:
     p.add_argument("--finished-only", action="store_true",
                    help="skip runs without recipes/study.sh's <run_dir>.finished beside them")
     args = p.parse_args(argv)
+    Path(args.out).mkdir(parents=True, exist_ok=True)  # the report aggregates it even when none is finished yet
     kept = []
     for run in (Path(r.rstrip("/")) for r in args.runs):
         if not run.is_dir():

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from torchrl_pqda.run_logs import CONFIG_FILES, read_eval_points, read_scalars
+from torchrl_pqda.run_logs import find_config, read_eval_points, read_scalars
 
 #: train scalars compared by their mean over the logged updates: the clean-vs-augmented Q gap and the mean Q
 TRAIN_SCALARS = ("q_gap", "q_mean")
@@ -40,8 +40,7 @@ def run_precision(run_dir: str) -> str:
     """A run's ``precision`` field (runs from before the field trained in fp32)."""
     from omegaconf import OmegaConf
 
-    path = next(Path(run_dir) / c for c in CONFIG_FILES if (Path(run_dir) / c).is_file())
-    return str(OmegaConf.select(OmegaConf.load(path), "precision", default="fp32"))
+    return str(OmegaConf.select(OmegaConf.load(find_config(run_dir)), "precision", default="fp32"))
 
 
 def read_side(path: str, task: str, mode: str, frames: int, presets: list[str]) -> dict:

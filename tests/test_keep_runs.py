@@ -63,3 +63,9 @@ def test_unfinished_runs_are_skipped_and_bad_runs_refused(tmp_path):
         KEEP["main"]([str(done), "--out", str(tmp_path / "kept")])
     with pytest.raises(FileNotFoundError, match="no such run directory"):
         KEEP["main"]([str(runs / "drq-s1"), "--out", str(tmp_path / "kept")])
+
+
+def test_text_printed_after_a_bar_on_its_line_is_kept():
+    log = "sac:  5%|  | 5/100 [00:01<00:19, 5frame/s, eval=nan]Traceback (most recent call last):\nKeyError: 'x'\n"
+    assert KEEP["condense_log"](log).splitlines() == [
+        "Traceback (most recent call last):", "KeyError: 'x'", "sac:  5%|  | 5/100 [00:01<00:19, 5frame/s, eval=nan]"]

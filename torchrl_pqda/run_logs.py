@@ -14,7 +14,7 @@ import csv
 import os
 from pathlib import Path
 
-__all__ = ["CONFIG_FILES", "find_episode_files", "find_runs", "read_episodes", "read_eval_curves",
+__all__ = ["CONFIG_FILES", "find_config", "find_episode_files", "find_runs", "read_episodes", "read_eval_curves",
            "read_eval_points", "read_run_info", "read_scalars", "truncate_csv_logs"]
 
 #: Where a run's config may be, relative to its ``run_dir``: the recipe's resolved copy, then hydra's own.
@@ -54,6 +54,19 @@ def read_eval_curves(run_dir: str | os.PathLike) -> dict[str, list[tuple[int, fl
     return curves
 
 
+def find_config(run_dir: str | os.PathLike) -> Path:
+    """The first of :data:`CONFIG_FILES` under ``run_dir``: the run's saved config.
+
+    Raises:
+        FileNotFoundError: none of them exists.
+    """
+    run_dir = Path(run_dir)
+    path = next((run_dir / c for c in CONFIG_FILES if (run_dir / c).is_file()), None)
+    if path is None:
+        raise FileNotFoundError(f"run {str(run_dir)!r} has no saved config (looked for {list(CONFIG_FILES)})")
+    return path
+
+
 def read_run_info(run_dir: str | os.PathLike) -> dict:
     """``{"run", "preset", "task", "seed"}`` of a run, from the config hydra saved beside its logs.
 
@@ -63,10 +76,7 @@ def read_run_info(run_dir: str | os.PathLike) -> dict:
     """
     from omegaconf import OmegaConf
 
-    run_dir = Path(run_dir)
-    path = next((run_dir / c for c in CONFIG_FILES if (run_dir / c).is_file()), None)
-    if path is None:
-        raise FileNotFoundError(f"run {str(run_dir)!r} has no saved config (looked for {list(CONFIG_FILES)})")
+    path = find_config(run_dir)
     cfg = OmegaConf.load(path)
     info = {"run": str(run_dir)}
     for name, key in (("preset", "algo.name"), ("task", "env.task"), ("seed", "seed")):
