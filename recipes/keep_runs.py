@@ -10,9 +10,14 @@ repository alone:
 - ``<out>/<name>.log``: ``recipes/study.sh``'s log of the run without its progress bars, except each segment's
   last one (its elapsed time is the segment's wall time when the segment has no end line).
 
+``--walltime FILE`` then writes a table of each kept log's wall time (its segments, from their start lines to their
+end lines) to FILE.
+
 Usage:
     python recipes/keep_runs.py runs/study/pqda-s1 runs/study/sac-s1 --out results/study/logs
-    python recipes/keep_runs.py runs/study/*-s*/ --out results/study/logs --finished-only
+    python recipes/keep_runs.py runs/study/*-s*/ --out results/study/logs --finished-only \
+        --walltime results/study/walltime.md
+    python recipes/keep_runs.py --out results/study/logs --walltime results/study/walltime.md  # the table only
 """
 
 from __future__ import annotations
@@ -20,12 +25,14 @@ from __future__ import annotations
 import argparse
 import re
 import shutil
+from datetime import datetime
 from pathlib import Path
 
 from torchrl_pqda.run_logs import find_config
 
 BAR = re.compile(r"^.*?\d+/\d+ \[[\d:]+<[^\]]*\]")  # a tqdm bar: "pqda: 1%| | 1234/100000 [01:23<45:06, ...]"
-STAMP = re.compile(r"^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ (start|finished|stopped)")
+STAMP = re.compile(r"^(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ) (start|finished|stopped)", re.MULTILINE)
+ELAPSED = re.compile(r"\[(?:(\d+):)?(\d+):(\d\d)<")  # a tqdm bar's elapsed time: [1:02:03< or [02:03<
 
 
 def condense_log(text: str) -> str:
@@ -71,12 +78,51 @@ def keep_run(run_dir: Path, out: Path) -> Path:
     return dest
 
 
+def wall_time(log: str) -> dict:
+    """A condensed log's wall time: ``segments`` (start lines), ``seconds`` (each segment from its start line to
+    its end line, or, killed without an end line, its last bar's elapsed time), ``open_segments`` (those without
+    an end line) and ``finished``."""
+    marks = list(STAMP.finditer(log))
+    seconds, open_segments, finished = 0.0, 0, False
+    for m, nxt in zip(marks, marks[1:] + [None]):
+        if m.group(2) != "start":
+            continue
+        if nxt is not None and nxt.group(2) != "start":
+            t = lambda s: datetime.strptime(s, "%Y-%m-%dT%H:%M:%SZ")
+            seconds += (t(nxt.group(1)) - t(m.group(1))).total_seconds()
+            finished |= nxt.group(2) == "finished"
+            continue
+        bars = list(ELAPSED.finditer(log, m.end(), nxt.start() if nxt else len(log)))
+        if bars:
+            h, mi, s = bars[-1].groups()
+            seconds += int(h or 0) * 3600 + int(mi) * 60 + int(s)
+        open_segments += 1
+    return {"segments": sum(m.group(2) == "start" for m in marks), "seconds": seconds,
+            "open_segments": open_segments, "finished": finished}
+
+
+def walltime_table(kept: Path) -> str:
+    """A markdown table of the wall time of each log kept in ``kept``; runs kept without a log are listed too."""
+    rows = ["| run | segments | wall (h:mm) | finished | note |", "|---|---|---|---|---|"]
+    for log in sorted(kept.glob("*.log")):
+        w = wall_time(log.read_text(errors="replace"))
+        note = (f"{w['open_segments']} segment(s) without an end line: their progress bar's last elapsed time"
+                if w["open_segments"] else "")
+        hours, minutes = divmod(int(w["seconds"]) // 60, 60)
+        rows.append(f"| {log.stem} | {w['segments']} | {hours}:{minutes:02d} | {w['finished']} | {note} |")
+    rows += [f"| {d.name} | | | | no log kept (see {kept / 'README.md'}) |" for d in sorted(kept.iterdir())
+             if d.is_dir() and not d.with_name(d.name + ".log").is_file()]
+    return (f"Wall time per run (recipes/study.sh's logs, kept in {kept}; two runs at a time on 2 shared cores)\n\n"
+            + "\n".join(rows) + "\n")
+
+
 def main(argv: list[str] | None = None) -> list[Path]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("runs", nargs="+", help="run directories")
+    p.add_argument("runs", nargs="*", help="run directories")
     p.add_argument("--out", default="results/study/logs", help="where the kept runs go")
     p.add_argument("--finished-only", action="store_true",
                    help="skip runs without recipes/study.sh's <run_dir>.finished beside them")
+    p.add_argument("--walltime", metavar="FILE", help="then write the wall-time table of every log kept in --out")
     args = p.parse_args(argv)
     Path(args.out).mkdir(parents=True, exist_ok=True)  # the report aggregates it even when none is finished yet
     kept = []
@@ -88,6 +134,9 @@ def main(argv: list[str] | None = None) -> list[Path]:
             continue
         kept.append(keep_run(run, Path(args.out)))
         print(f"{run} -> {kept[-1]}")
+    if args.walltime:
+        Path(args.walltime).write_text(walltime_table(Path(args.out)))
+        print(Path(args.walltime).read_text())
     return kept
 
 

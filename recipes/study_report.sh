@@ -12,7 +12,7 @@
 #      is skipped: a fresh clone gives both the same time);
 #   3. aggregates the kept runs' learning curves and those episodes (recipes/aggregate.py) into $OUT: summary.md
 #      (mean ± std over seeds and IQM [95 % stratified-bootstrap CI]), final.csv, curves.csv, curves.png (band
-#      over seeds), runs.csv; $OUT/walltime.md (each run's wall time, from the kept logs); and
+#      over seeds), runs.csv; $OUT/walltime.md (each run's wall time, from the kept logs: keep_runs.py --walltime); and
 #      $OUT/commands.md, every command it ran.
 #
 #   RUNS=../study/runs/study recipes/study_report.sh      # the study's runs (from a checkout beside /work/study)
@@ -73,38 +73,5 @@ fi
 
 # 3. the tables, curves and wall times
 log "$PY" recipes/aggregate.py "$KEPT" "$OUT/eval" --out "$OUT" --band std --title "three-seed study (issue 19)"
-"$PY" - "$KEPT" "$OUT/walltime.md" <<'EOF'
-import re, sys
-from datetime import datetime
-from pathlib import Path
-
-runs, out = Path(sys.argv[1]), Path(sys.argv[2])
-stamp = re.compile(r"(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ) (start|finished|stopped)")
-elapsed = re.compile(r"\[(?:(\d+):)?(\d+):(\d\d)<")  # tqdm's elapsed time of the segment's bar
-rows = ["| run | segments | wall (h:mm) | finished | note |", "|---|---|---|---|---|"]
-for log in sorted(runs.glob("*.log")):
-    text, total, open_segments, finished = log.read_text(errors="replace"), 0.0, 0, False
-    marks = list(stamp.finditer(text))
-    for i, m in enumerate(marks):
-        if m.group(2) != "start":
-            continue
-        nxt = marks[i + 1] if i + 1 < len(marks) else None
-        if nxt is not None and nxt.group(2) != "start":
-            t = lambda s: datetime.strptime(s, "%Y-%m-%dT%H:%M:%SZ")
-            total += (t(nxt.group(1)) - t(m.group(1))).total_seconds()
-            finished |= nxt.group(2) == "finished"
-        else:  # killed with its shell: no end line; count the bar's last elapsed time
-            bars = list(elapsed.finditer(text, m.end(), nxt.start() if nxt else len(text)))
-            if bars:
-                h, mi, s = bars[-1].groups()
-                total += int(h or 0) * 3600 + int(mi) * 60 + int(s)
-            open_segments += 1
-    note = f"{open_segments} segment(s) without an end line: their progress bar's last elapsed time" if open_segments else ""
-    rows.append(f"| {log.stem} | {sum(m.group(2) == 'start' for m in marks)} | {int(total // 3600)}:{int(total % 3600 // 60):02d} | {finished} | {note} |")
-rows += [f"| {d.name} | | | | no log kept (see {runs / 'README.md'}) |" for d in sorted(runs.iterdir())
-         if d.is_dir() and not d.with_name(d.name + ".log").is_file()]
-out.write_text(f"Wall time per run (recipes/study.sh's logs, kept in {runs}; two runs at a time on 2 shared cores)\n\n"
-               + "\n".join(rows) + "\n")
-print(out.read_text())
-EOF
+log "$PY" recipes/keep_runs.py --out "$KEPT" --walltime "$OUT/walltime.md"
 echo "wrote $POLICIES, $OUT (summary.md, final.csv, curves.png, walltime.md, commands.md)"

@@ -69,3 +69,16 @@ def test_text_printed_after_a_bar_on_its_line_is_kept():
     log = "sac:  5%|  | 5/100 [00:01<00:19, 5frame/s, eval=nan]Traceback (most recent call last):\nKeyError: 'x'\n"
     assert KEEP["condense_log"](log).splitlines() == [
         "Traceback (most recent call last):", "KeyError: 'x'", "sac:  5%|  | 5/100 [00:01<00:19, 5frame/s, eval=nan]"]
+
+
+def test_wall_time_sums_segments_and_reads_a_killed_segments_last_bar(tmp_path):
+    w = KEEP["wall_time"](KEEP["condense_log"](LOG))
+    assert w == {"segments": 2, "seconds": 5017.0 + 60.0, "open_segments": 0, "finished": True}
+    killed = "2026-12-20T15:50:00Z start runs/study/svea-s1 resume=false\nsvea:  40%|  | 40/100 [1:02:03<1:00, 9frame/s]\n"
+    assert KEEP["wall_time"](killed) == {"segments": 1, "seconds": 3723.0, "open_segments": 1, "finished": False}
+    run = make_run(tmp_path / "runs")
+    KEEP["main"]([str(run), "--out", str(tmp_path / "kept"), "--walltime", str(tmp_path / "walltime.md")])
+    (tmp_path / "kept" / "sac-s0").mkdir()  # kept without a log, as seed 0's rebuilt runs are
+    table = KEEP["walltime_table"](tmp_path / "kept").splitlines()
+    assert "| pqda-s1 | 2 | 1:24 | True |  |" in table and table[-1].startswith("| sac-s0 | | | | no log kept")
+    assert (tmp_path / "walltime.md").read_text().splitlines()[-1] == "| pqda-s1 | 2 | 1:24 | True |  |"
