@@ -28,7 +28,7 @@ import shutil
 from datetime import datetime
 from pathlib import Path
 
-from torchrl_pqda.run_logs import find_config
+from torchrl_pqda.run_logs import find_config, is_finished
 
 BAR = re.compile(r"^.*?\d+/\d+ \[[\d:]+<[^\]]*\]")  # a tqdm bar: "pqda: 1%| | 1234/100000 [01:23<45:06, ...]"
 STAMP = re.compile(r"^(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ) (start|finished|stopped)", re.MULTILINE)
@@ -121,7 +121,7 @@ def main(argv: list[str] | None = None) -> list[Path]:
     p.add_argument("runs", nargs="*", help="run directories")
     p.add_argument("--out", default="results/study/logs", help="where the kept runs go")
     p.add_argument("--finished-only", action="store_true",
-                   help="skip runs without recipes/study.sh's <run_dir>.finished beside them")
+                   help="skip runs whose last finished evaluation is not at their budget's end")
     p.add_argument("--walltime", metavar="FILE", help="then write the wall-time table of every log kept in --out")
     args = p.parse_args(argv)
     Path(args.out).mkdir(parents=True, exist_ok=True)  # the report aggregates it even when none is finished yet
@@ -129,7 +129,7 @@ def main(argv: list[str] | None = None) -> list[Path]:
     for run in (Path(r.rstrip("/")) for r in args.runs):
         if not run.is_dir():
             raise FileNotFoundError(f"no such run directory: {str(run)!r}")
-        if args.finished_only and not run.with_name(run.name + ".finished").is_file():
+        if args.finished_only and not is_finished(run):
             print(f"{run}: not finished, skipped")
             continue
         kept.append(keep_run(run, Path(args.out)))

@@ -21,14 +21,14 @@ LOG = ("2026-12-20T13:36:23Z start runs/study/pqda-s1 resume=false\n"
 def make_run(root: Path, name: str = "pqda-s1", finished: bool = True) -> Path:
     run = root / name
     (run / "hydra" / ".hydra").mkdir(parents=True)
-    (run / "hydra" / ".hydra" / "config.yaml").write_text("algo:\n  name: pqda\nenv:\n  task: cartpole-swingup\nseed: 1\n")
+    (run / "hydra" / ".hydra" / "config.yaml").write_text(
+        "algo:\n  name: pqda\nenv:\n  task: cartpole-swingup\nseed: 1\ncollect:\n  frames: 8000\n")
     for group, scalar, lines in (("eval", "return_train", "4000,100.5\n8000,200.0\n"), ("train", "q_mean", "64,1.5\n")):
         (run / "scalars" / group).mkdir(parents=True)
         (run / "scalars" / group / f"{scalar}.csv").write_text(lines)
     (run / "checkpoint.pt").write_bytes(b"not kept")
     (root / f"{name}.log").write_text(LOG)
-    if finished:
-        (root / f"{name}.finished").touch()
+    (run / "evaluated.json").write_text('{"frames": %d}' % (8000 if finished else 4000))  # the recipe's note
     return run
 
 

@@ -21,7 +21,7 @@ from torchrl_pqda.config_checks import ConfigError, check_resume, check_run_dir,
 from torchrl_pqda.data import SeededPrefetcher, make_replay_buffer
 from torchrl_pqda.divergence import DivergenceError, FiniteActions, check_update
 from torchrl_pqda.envs.color_sets import load_color_file
-from torchrl_pqda.run_logs import truncate_csv_logs
+from torchrl_pqda.run_logs import is_finished, truncate_csv_logs
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -406,16 +406,18 @@ def test_recipe_saves_before_evaluating_and_resume_finishes_the_evaluation(tmp_p
         recipe.main(config(f"run_dir={run_dir}", *SMALL))
     stored = torch.load(run_dir / "checkpoint.pt", weights_only=False)
     assert stored["counters"]["frames"] == 96 and stored["counters"]["evaluated"] == 0  # saved, then evaluated
+    assert not is_finished(run_dir)  # trained to the budget, its final evaluation not logged
     with pytest.raises(ConfigError, match="already holds a run"):
         recipe.main(config(f"run_dir={run_dir}", *SMALL))
     monkeypatch.setattr(recipe, "evaluate", fake_evaluate())
     recipe.main(config(f"run_dir={run_dir}", "resume=true", "eval.episodes=2", *SMALL))  # eval settings may change
     assert (run_dir / "scalars" / "eval" / "return_train.csv").read_text() == "96,1.0\n"
-    assert [p.name for p in run_dir.glob("buffer-*")] == ["buffer-000002"]
+    assert [p.name for p in run_dir.glob("buffer-*")] == ["buffer-000002"] and is_finished(run_dir)
     # resumed again, the finished evaluation is not redone, and a longer budget goes on from 96 frames
     recipe.main(config(f"run_dir={run_dir}", "resume=true", "budget.frames=104", *SMALL))
     assert torch.load(run_dir / "checkpoint.pt", weights_only=False)["counters"]["frames"] == 104
     assert (run_dir / "scalars" / "eval" / "return_train.csv").read_text() == "96,1.0\n104,1.0\n"
+    assert is_finished(run_dir)  # at the longer budget's end
 
 
 def test_recipe_same_seed_same_run_with_prefetch_and_resume_continues_the_stream(tmp_path, monkeypatch):

@@ -32,6 +32,7 @@ from torchrl_pqda.agents.pixel_sac import LEGACY_CONFIG, PixelSAC, SACConfig
 from torchrl_pqda.code_version import code_version
 from torchrl_pqda.data.prefetch import sampling_generators
 from torchrl_pqda.precision import Precision
+from torchrl_pqda.run_logs import EVALUATED
 
 __all__ = [
     "build_agent",
@@ -53,7 +54,6 @@ CHECKPOINT = "checkpoint.pt"
 BUFFER = "buffer"  # the buffer folder of checkpoints written before generations (still read)
 BUFFER_PREFIX = "buffer-"  # run_dir/buffer-<generation>/: the buffer of checkpoint generation <generation>
 GENERATION_FILE = "generation.json"  # inside a buffer folder: the generation it belongs to
-EVALUATED = "evaluated.json"  # the frames of the last finished evaluation (record_evaluation)
 #: what every agent checkpoint holds (:func:`save_agent_checkpoint`)
 CHECKPOINT_KEYS = ("cfg", "sac_config", "action_low", "action_high", "in_channels", "image_size", "agent")
 POLICY_FORMAT = "torchrl_pqda.policy"  # the "format" of an exported policy file

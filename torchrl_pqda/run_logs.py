@@ -3,7 +3,8 @@
 The recipe's ``csv`` logger (TorchRL's ``CSVLogger``) writes one file per scalar,
 ``<run_dir>/scalars/eval/return_<mode>.csv``, one ``frames,value`` line per evaluation. The recipe saves its
 resolved config as ``<run_dir>/config.yaml`` (older runs: hydra's ``<run_dir>/hydra/.hydra/config.yaml``); the
-preset, task and seed of a run are read from there.
+preset, task and seed of a run are read from there. After each evaluation that finished, the recipe writes its
+frames to ``<run_dir>/evaluated.json``: a run whose note reaches its budget is finished.
 ``recipes/eval_cvdmc.py`` writes per-episode returns to ``episodes.csv``
 (:data:`~torchrl_pqda.evaluation.RECORD_FIELDS`).
 """
@@ -11,14 +12,17 @@ preset, task and seed of a run are read from there.
 from __future__ import annotations
 
 import csv
+import json
 import os
 from pathlib import Path
 
 __all__ = ["CONFIG_FILES", "find_config", "find_episode_files", "find_runs", "read_episodes", "read_eval_curves",
-           "read_eval_points", "read_run_info", "read_scalars", "truncate_csv_logs"]
+           "is_finished", "read_eval_points", "read_run_info", "read_scalars", "truncate_csv_logs"]
 
 #: Where a run's config may be, relative to its ``run_dir``: the recipe's resolved copy, then hydra's own.
 CONFIG_FILES = ("config.yaml", "hydra/.hydra/config.yaml", ".hydra/config.yaml")
+#: The recipe's note of the frames of a run's last finished evaluation, in its ``run_dir``.
+EVALUATED = "evaluated.json"
 
 
 def read_scalars(run_dir: str | os.PathLike, group: str) -> dict[str, list[tuple[int, float]]]:
@@ -85,6 +89,22 @@ def read_run_info(run_dir: str | os.PathLike) -> dict:
             raise KeyError(f"{str(path)!r} has no {key!r}: is it a config of recipes/pqda_sac.py?")
         info[name] = value
     return info
+
+
+def is_finished(run_dir: str | os.PathLike) -> bool:
+    """Whether the run's last finished evaluation (:data:`EVALUATED`) is at its budget's end (``collect.frames``):
+    trained to the end, final evaluation logged.
+
+    Raises:
+        FileNotFoundError: none of :data:`CONFIG_FILES` exists under ``run_dir``.
+    """
+    from omegaconf import OmegaConf
+
+    budget = OmegaConf.select(OmegaConf.load(find_config(run_dir)), "collect.frames", default=None)
+    note = Path(run_dir) / EVALUATED
+    if budget is None or not note.is_file():
+        return False
+    return json.loads(note.read_text())["frames"] >= budget
 
 
 def find_runs(paths: list[str | os.PathLike]) -> list[Path]:
