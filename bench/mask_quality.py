@@ -192,6 +192,9 @@ def main(argv: list[str] | None = None) -> None:
 
     cv2.setNumThreads(args.threads)
     only = set(args.tasks.split(",")) if args.tasks else None
+    known = {t for setting in settings for t in SETTINGS[setting][0]}
+    if only is not None and not only <= known:
+        raise SystemExit(f"--tasks {sorted(only - known)} not in the settings {settings}: {sorted(known)}")
     load_start = os.getloadavg()
     t_start = time.time()
 
@@ -202,7 +205,9 @@ def main(argv: list[str] | None = None) -> None:
     for setting in settings:
         tasks, action_repeat, _ = SETTINGS[setting]
         episodes, steps = (args.robot_episodes, 50) if setting == "robot" else (args.episodes, args.steps)
-        for i, task in enumerate(t for t in tasks if only is None or t in only):
+        for i, task in enumerate(tasks):  # i: the task's place in the setting, whatever --tasks picks
+            if only is not None and task not in only:
+                continue
             rows = {m: {"iou": [], "per_episode": []} for m in methods}
             seg_ms = []
             for s in range(args.seeds):
