@@ -85,12 +85,14 @@ def verdict(a: list[float], b: list[float], names: tuple[str, str], what: str) -
     """The sentence and figures of one comparison: means, seed ranges, and whether the gap exceeds them."""
     gap = float(np.mean(b) - np.mean(a))
     spread = max(float(np.ptp(a)), float(np.ptp(b)))
-    beyond = abs(gap) > spread
+    # one seed a side has no spread to measure the gap against: no verdict (None), rather than "beyond" a 0 range
+    beyond = abs(gap) > spread if min(len(a), len(b)) > 1 else None
     stats = {"mean_" + names[0]: float(np.mean(a)), "mean_" + names[1]: float(np.mean(b)), "gap": gap,
              "spread": spread, "beyond": beyond}
+    judged = {True: "**differ beyond the spread between seeds**.", False: "within the spread between seeds.",
+              None: "one seed on a side, so no spread between seeds to judge the gap by: no verdict."}[beyond]
     sentence = (f"{what}: {names[1]} {np.mean(b):.4g} vs {names[0]} {np.mean(a):.4g} (gap {gap:+.4g}), seed "
-                f"spread {spread:.4g}: " + ("**differ beyond the spread between seeds**." if beyond else
-                                             "within the spread between seeds."))
+                f"spread {spread:.4g}: " + judged)
     return sentence, stats
 
 

@@ -76,3 +76,13 @@ def test_no_common_seed_or_one_setting_on_both_sides_is_refused(tmp_path):
         MAIN(common)
     with pytest.raises(ValueError, match="both sides are 'bf16'"):
         MAIN([str(tmp_path / "a"), str(tmp_path / "c"), *common[2:]])
+
+
+def test_one_seed_a_side_gets_no_verdict(tmp_path):
+    bf16, fp32 = tmp_path / "study", tmp_path / "fp32"
+    _run(bf16, "pqda", 0, "auto", [100, 300])
+    _run(bf16, "pqda", 1, "auto", [100, 200])
+    _run(fp32, "pqda", 0, "fp32", [100, 180])  # seed 1's fp32 run is not there yet
+    result = MAIN([str(bf16), str(fp32), "--frames", "8000", "--presets", "pqda", "--out", str(tmp_path / "out")])
+    assert result["pqda"]["seeds"] == [0] and result["pqda"]["final"]["beyond"] is None
+    assert "seed spread 0: one seed on a side" in (tmp_path / "out" / "parity.md").read_text()
