@@ -83,13 +83,13 @@ def wall_time(log: str) -> dict:
     its end line, or, killed without an end line, its last bar's elapsed time), ``open_segments`` (those without
     an end line) and ``finished``."""
     marks = list(STAMP.finditer(log))
+    when = lambda mark: datetime.strptime(mark.group(1), "%Y-%m-%dT%H:%M:%SZ")
     seconds, open_segments, finished = 0.0, 0, False
     for m, nxt in zip(marks, marks[1:] + [None]):
         if m.group(2) != "start":
             continue
         if nxt is not None and nxt.group(2) != "start":
-            t = lambda s: datetime.strptime(s, "%Y-%m-%dT%H:%M:%SZ")
-            seconds += (t(nxt.group(1)) - t(m.group(1))).total_seconds()
+            seconds += (when(nxt) - when(m)).total_seconds()
             finished |= nxt.group(2) == "finished"
             continue
         bars = list(ELAPSED.finditer(log, m.end(), nxt.start() if nxt else len(log)))
@@ -112,7 +112,7 @@ def walltime_table(kept: Path) -> str:
         rows.append(f"| {log.stem} | {w['segments']} | {hours}:{minutes:02d} | {w['finished']} | {note} |")
     rows += [f"| {d.name} | | | | no log kept (see {kept / 'README.md'}) |" for d in sorted(kept.iterdir())
              if d.is_dir() and not d.with_name(d.name + ".log").is_file()]
-    return (f"Wall time per run (recipes/study.sh's logs, kept in {kept}; two runs at a time on 2 shared cores)\n\n"
+    return (f"Wall time per run (recipes/study.sh's logs, kept in {kept})\n\n"
             + "\n".join(rows) + "\n")
 
 

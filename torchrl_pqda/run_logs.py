@@ -16,8 +16,9 @@ import json
 import os
 from pathlib import Path
 
-__all__ = ["CONFIG_FILES", "find_config", "find_episode_files", "find_runs", "read_episodes", "read_eval_curves",
-           "is_finished", "read_eval_points", "read_run_info", "read_scalars", "truncate_csv_logs"]
+__all__ = ["CONFIG_FILES", "EVALUATED", "find_config", "find_episode_files", "find_runs", "is_finished",
+           "read_episodes", "read_eval_curves", "read_eval_points", "read_run_info", "read_scalars",
+           "truncate_csv_logs"]
 
 #: Where a run's config may be, relative to its ``run_dir``: the recipe's resolved copy, then hydra's own.
 CONFIG_FILES = ("config.yaml", "hydra/.hydra/config.yaml", ".hydra/config.yaml")
