@@ -1,5 +1,6 @@
 """recipes/keep_runs.py: a finished run's config, scalars and log, without its progress bars, read back as a run."""
 
+import json
 import runpy
 from pathlib import Path
 
@@ -28,7 +29,7 @@ def make_run(root: Path, name: str = "pqda-s1", finished: bool = True) -> Path:
         (run / "scalars" / group / f"{scalar}.csv").write_text(lines)
     (run / "checkpoint.pt").write_bytes(b"not kept")
     (root / f"{name}.log").write_text(LOG)
-    (run / "evaluated.json").write_text('{"frames": %d}' % (8000 if finished else 4000))  # the recipe's note
+    (run / "evaluated.json").write_text(json.dumps({"frames": 8000 if finished else 4000}))  # the recipe's note
     return run
 
 
