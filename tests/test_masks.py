@@ -305,6 +305,28 @@ def test_colour_change_keeps_a_slow_body_with_a_fast_tip():
     assert not linear_mask[body].any() and linear_mask.sum() == 36
 
 
+def test_colour_change_cold_start_marks_what_has_not_moved_yet():
+    # One physics step per frame: the cart stands still for its first frames. Before any change is counted the
+    # mask is what is off the border's colours; from the first frame with motion the learnt rates take over.
+    background = np.zeros((32, 32, 3), np.uint8)
+    background[..., 2] = 120
+    background[24:, :, 1] = 60  # a floor, touching the border
+    background[3:7, 24:28] = (40, 200, 40)  # a still part of the scene, off the border
+    cart = np.zeros((32, 32), bool)
+    cart[10:18, 8:16] = True
+    still = background.copy()
+    still[cart] = (230, 150, 60)
+    model, empty = ColourChangeModel(), ColourChangeModel(cold_border=0)
+    for _ in range(5):
+        mask = model.apply(still)
+        assert mask[cart].all() and mask[3:7, 24:28].all() and mask.sum() == 64 + 16
+        assert empty.apply(still).sum() == 0
+    moved = background.copy()
+    moved[10:18, 12:20] = (230, 150, 60)
+    mask = model.apply(moved)
+    assert mask[10:18, 12:20].all() and mask[3:7, 24:28].sum() == 0  # never changed: not foreground any more
+
+
 # -- errors ----------------------------------------------------------------------------------------------------
 
 
@@ -405,7 +427,7 @@ def test_colour_methods_need_rgb(method):
     "kwargs, match",
     [({"change_threshold": 0}, "change_threshold"), ({"levels": 0}, "levels"), ({"step": 0}, "step"),
      ({"mean_frames": -1}, "mean_frames"), ({"max_hole": 1.5}, "shares"), ({"min_rate": 1.0}, "min_rate"),
-     ({"rate_power": 0}, "rate_power"), ({"rate_power": 2}, "rate_power")],
+     ({"rate_power": 0}, "rate_power"), ({"rate_power": 2}, "rate_power"), ({"cold_border": -1}, "cold_border")],
 )
 def test_colour_change_model_validation(kwargs, match):
     with pytest.raises(ValueError, match=match):

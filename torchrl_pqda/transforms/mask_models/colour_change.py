@@ -85,6 +85,11 @@ class ColourChangeModel:
        appearances is never foreground: with no moving object in view (a cart driven out of the frame), Otsu would
        otherwise split the background itself in two. Enclosed background holes up to ``max_hole`` of the frame are
        then filled (a hinge cap that never moves, inside a moving part).
+    4. **A cold start by border contrast**: until a first frame with change is counted, no colour has a rate and
+       the split would mark nothing. Then the mask is the pixels whose colour (pooled over 3x3 chromaticity bins)
+       appears nowhere on the frame's ``cold_border``-pixel border: DMC's cameras frame the agent inside its
+       background. This covers an agent that has not moved yet (a cart that random actions at one physics step
+       per frame barely push for the first ~50 frames) and ends for good at the first frame with motion.
 
     Why across episodes: an object re-placed at each reset but still within an episode (a reach target, a box)
     differs from the background learnt in earlier episodes, so its colour gains change counts episode after
@@ -100,6 +105,8 @@ class ColourChangeModel:
         max_hole: largest enclosed hole filled, as a share of the frame's pixels.
         min_rate: change rate below which a colour is never foreground.
         rate_power: power of the change rates Otsu's split sees (1: the rates themselves).
+        cold_border: width in pixels of the border whose colours are background before any change is counted
+            (0: the mask is empty until then).
 
     Examples:
         >>> import numpy as np
@@ -129,6 +136,7 @@ class ColourChangeModel:
         max_hole: float = 0.006,
         min_rate: float = 0.05,
         rate_power: float = 0.8,
+        cold_border: int = 2,
     ):
         if not 0 < change_threshold < 255:
             raise ValueError(f"change_threshold must be in (0, 255), got {change_threshold}.")
@@ -144,15 +152,18 @@ class ColourChangeModel:
             raise ValueError(f"min_rate must be in [0, 1), got {min_rate}.")
         if not 0 < rate_power <= 1:
             raise ValueError(f"rate_power must be in (0, 1], got {rate_power}.")
+        if cold_border < 0:
+            raise ValueError(f"cold_border must be >= 0 pixels, got {cold_border}.")
         self.change_threshold, self.levels, self.step, self.mean_frames = change_threshold, levels, step, mean_frames
         self.min_changed, self.max_hole = min_changed, max_hole
-        self.min_rate, self.rate_power = min_rate, rate_power
+        self.min_rate, self.rate_power, self.cold_border = min_rate, rate_power, cold_border
         self._min_level = min_rate**rate_power * self._RATE_LEVELS  # min_rate on the scale Otsu splits
         self._lut = self._colour_lut(levels)
         # per colour bin: pixels seen (in counted frames), and of those, pixels changed from their background
         self._counts = np.zeros((self._CHROMA * self._CHROMA * levels, 2), np.float32)
         self._background: np.ndarray | None = None  # [H, W, 3] float32
         self._frames = 0
+        self._cold = True  # no frame with change counted yet
 
     @classmethod
     def _colour_lut(cls, levels: int) -> np.ndarray:
@@ -198,6 +209,16 @@ class ColourChangeModel:
         rate = (counts[:, 1] / np.maximum(counts[:, 0], 1e-6)) ** self.rate_power
         return np.minimum(rate * self._RATE_LEVELS, self._RATE_LEVELS - 1).astype(np.uint8)
 
+    def _off_border(self, bins: np.ndarray) -> np.ndarray:
+        """1 where a pixel's colour (pooled over 3x3 chromaticity bins) is not on the frame's border: the cold start."""
+        b = self.cold_border
+        if b == 0 or 2 * b >= min(bins.shape):
+            return np.zeros(bins.shape, np.uint8)
+        border = np.concatenate([bins[:b].ravel(), bins[-b:].ravel(), bins[b:-b, :b].ravel(), bins[b:-b, -b:].ravel()])
+        seen = np.bincount(border, minlength=self._counts.shape[0]).astype(np.float32)
+        seen = cv2.blur(seen.reshape(self._CHROMA, self._CHROMA, self.levels), (3, 3), borderType=cv2.BORDER_CONSTANT)
+        return (seen.reshape(-1) == 0)[bins].view(np.uint8)
+
     def apply(self, frame: np.ndarray) -> np.ndarray:
         """Feeds one ``[H, W, 3]`` uint8 frame to the model and returns its ``[H, W]`` uint8 {0, 1} mask."""
         if frame.ndim != 3 or frame.shape[-1] != 3:
@@ -208,5 +229,9 @@ class ColourChangeModel:
             n = self._counts.shape[0]
             self._counts[:, 0] += np.bincount(bins.ravel(), minlength=n)
             self._counts[:, 1] += np.bincount(bins[changed], minlength=n)
-        mask = otsu_split(self._rates()[bins], self._min_level)  # Otsu over the frame's pixels, by their colour's rate
+            self._cold = False
+        if self._cold:
+            mask = self._off_border(bins)
+        else:  # Otsu over the frame's pixels, by their colour's rate
+            mask = otsu_split(self._rates()[bins], self._min_level)
         return fill_holes(mask, int(self.max_hole * mask.size))
