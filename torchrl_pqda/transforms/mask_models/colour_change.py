@@ -202,10 +202,15 @@ class ColourChangeModel:
             np.minimum(np.maximum(f, bg - self.step, out=f), bg + self.step, out=bg)
         return changed
 
+    def _pooled(self, per_bin: np.ndarray) -> np.ndarray:
+        """``per_bin`` (one row per colour bin, in ``_counts``' order) averaged over each bin's 3x3 chromaticity
+        neighbours of the same brightness level, in the same shape (ratios and zeros are those of the sums)."""
+        side = (self._CHROMA, self._CHROMA, -1)  # the bin index is (r, b, level): level and columns are channels
+        return cv2.blur(per_bin.reshape(side), (3, 3), borderType=cv2.BORDER_CONSTANT).reshape(per_bin.shape)
+
     def _rates(self) -> np.ndarray:
         """Each colour bin's change rate (counts pooled over 3x3 chromaticity bins) to ``rate_power``, in 64 levels."""
-        side = (self._CHROMA, self._CHROMA, 2 * self.levels)
-        counts = cv2.blur(self._counts.reshape(side), (3, 3), borderType=cv2.BORDER_CONSTANT).reshape(-1, 2)
+        counts = self._pooled(self._counts)
         rate = (counts[:, 1] / np.maximum(counts[:, 0], 1e-6)) ** self.rate_power
         return np.minimum(rate * self._RATE_LEVELS, self._RATE_LEVELS - 1).astype(np.uint8)
 
@@ -215,9 +220,8 @@ class ColourChangeModel:
         if b == 0 or 2 * b >= min(bins.shape):
             return np.zeros(bins.shape, np.uint8)
         border = np.concatenate([bins[:b].ravel(), bins[-b:].ravel(), bins[b:-b, :b].ravel(), bins[b:-b, -b:].ravel()])
-        seen = np.bincount(border, minlength=self._counts.shape[0]).astype(np.float32)
-        seen = cv2.blur(seen.reshape(self._CHROMA, self._CHROMA, self.levels), (3, 3), borderType=cv2.BORDER_CONSTANT)
-        return (seen.reshape(-1) == 0)[bins].view(np.uint8)
+        seen = self._pooled(np.bincount(border, minlength=self._counts.shape[0]).astype(np.float32))
+        return (seen == 0)[bins].view(np.uint8)
 
     def apply(self, frame: np.ndarray) -> np.ndarray:
         """Feeds one ``[H, W, 3]`` uint8 frame to the model and returns its ``[H, W]`` uint8 {0, 1} mask."""
