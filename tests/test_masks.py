@@ -307,7 +307,8 @@ def test_colour_change_keeps_a_slow_body_with_a_fast_tip():
 
 def test_colour_change_cold_start_marks_what_has_not_moved_yet():
     # One physics step per frame: the cart stands still for its first frames. Before any change is counted the
-    # mask is what is off the border's colours; from the first frame with motion the learnt rates take over.
+    # mask is what is off the border's colours; from the first frame with motion the learnt rates take over, with
+    # the border contrast beside them for the first mean_frames frames (the background is still learning).
     background = np.zeros((32, 32, 3), np.uint8)
     background[..., 2] = 120
     background[24:, :, 1] = 60  # a floor, touching the border
@@ -316,15 +317,34 @@ def test_colour_change_cold_start_marks_what_has_not_moved_yet():
     cart[10:18, 8:16] = True
     still = background.copy()
     still[cart] = (230, 150, 60)
-    model, empty = ColourChangeModel(), ColourChangeModel(cold_border=0)
+    model, empty = ColourChangeModel(mean_frames=8), ColourChangeModel(cold_border=0)
     for _ in range(5):
         mask = model.apply(still)
         assert mask[cart].all() and mask[3:7, 24:28].all() and mask.sum() == 64 + 16
         assert empty.apply(still).sum() == 0
     moved = background.copy()
     moved[10:18, 12:20] = (230, 150, 60)
-    mask = model.apply(moved)
-    assert mask[10:18, 12:20].all() and mask[3:7, 24:28].sum() == 0  # never changed: not foreground any more
+    for frame in (moved, still, moved):  # frames 6-8: the cart moves, the still part is kept
+        mask = model.apply(frame)
+        assert mask[3:7, 24:28].all() and mask.sum() == 64 + 16
+    mask = model.apply(still)  # frame 9: the rates alone
+    assert mask[cart].all() and mask[3:7, 24:28].sum() == 0  # never changed: not foreground any more
+
+
+def test_colour_change_cold_start_is_off_on_a_textured_background():
+    # The mock's random tiles: a quarter of the frame shows colours its border does not. The border contrast then
+    # marks nothing, in the cold start and beside the rates in the first mean_frames (20) frames, where without
+    # the area cap it would mark the texture.
+    env = MovingSquareEnv()
+    frames = np.ascontiguousarray(env.rollout(20)["pixels"].permute(0, 2, 3, 1).numpy())
+    model, uncapped = ColourChangeModel(), ColourChangeModel(cold_area=1.0)
+    for t, frame in enumerate(frames):
+        mask, wide = model.apply(frame), uncapped.apply(frame)
+        assert wide.sum() > 0.2 * H * W
+        if t == 0:
+            assert mask.sum() == 0
+        elif t >= 8:  # once the first positions' ghosts have left the background's mean: the square, exactly
+            assert (mask == env.truth(t).numpy()).all()
 
 
 # -- errors ----------------------------------------------------------------------------------------------------
@@ -427,7 +447,8 @@ def test_colour_methods_need_rgb(method):
     "kwargs, match",
     [({"change_threshold": 0}, "change_threshold"), ({"levels": 0}, "levels"), ({"step": 0}, "step"),
      ({"mean_frames": -1}, "mean_frames"), ({"max_hole": 1.5}, "shares"), ({"min_rate": 1.0}, "min_rate"),
-     ({"rate_power": 0}, "rate_power"), ({"rate_power": 2}, "rate_power"), ({"cold_border": -1}, "cold_border")],
+     ({"rate_power": 0}, "rate_power"), ({"rate_power": 2}, "rate_power"), ({"cold_border": -1}, "cold_border"),
+     ({"cold_area": 0}, "cold_area")],
 )
 def test_colour_change_model_validation(kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -89,7 +89,12 @@ class ColourChangeModel:
        the split would mark nothing. Then the mask is the pixels whose colour (pooled over 3x3 chromaticity bins)
        appears nowhere on the frame's ``cold_border``-pixel border: DMC's cameras frame the agent inside its
        background. This covers an agent that has not moved yet (a cart that random actions at one physics step
-       per frame barely push for the first ~50 frames) and ends for good at the first frame with motion.
+       per frame barely push for the first ~50 frames). From the first frame with motion the rates' mask takes
+       over, joined by the border-contrast mask for the first ``mean_frames`` frames: while the background is
+       the mean of frames with the agent in them, only the parts that moved since the first frames count as
+       change (a cheetah's legs, not its still torso), so the rates alone mark a fraction of the agent. A border
+       contrast that marks more than ``cold_area`` of the frame is not an agent framed by its background but a
+       textured background whose own colours are off the border: it then marks nothing.
 
     Why across episodes: an object re-placed at each reset but still within an episode (a reach target, a box)
     differs from the background learnt in earlier episodes, so its colour gains change counts episode after
@@ -105,8 +110,9 @@ class ColourChangeModel:
         max_hole: largest enclosed hole filled, as a share of the frame's pixels.
         min_rate: change rate below which a colour is never foreground.
         rate_power: power of the change rates Otsu's split sees (1: the rates themselves).
-        cold_border: width in pixels of the border whose colours are background before any change is counted
-            (0: the mask is empty until then).
+        cold_border: width in pixels of the border whose colours are background in the cold start (0: no cold
+            start, the mask is empty until a change is counted).
+        cold_area: largest share of the frame the border contrast may mark (DMC's agents fill 2-10%).
 
     Examples:
         >>> import numpy as np
@@ -137,6 +143,7 @@ class ColourChangeModel:
         min_rate: float = 0.05,
         rate_power: float = 0.8,
         cold_border: int = 2,
+        cold_area: float = 0.15,
     ):
         if not 0 < change_threshold < 255:
             raise ValueError(f"change_threshold must be in (0, 255), got {change_threshold}.")
@@ -154,9 +161,11 @@ class ColourChangeModel:
             raise ValueError(f"rate_power must be in (0, 1], got {rate_power}.")
         if cold_border < 0:
             raise ValueError(f"cold_border must be >= 0 pixels, got {cold_border}.")
+        if not 0 < cold_area <= 1:
+            raise ValueError(f"cold_area must be a share in (0, 1], got {cold_area}.")
         self.change_threshold, self.levels, self.step, self.mean_frames = change_threshold, levels, step, mean_frames
         self.min_changed, self.max_hole = min_changed, max_hole
-        self.min_rate, self.rate_power, self.cold_border = min_rate, rate_power, cold_border
+        self.min_rate, self.rate_power, self.cold_border, self.cold_area = min_rate, rate_power, cold_border, cold_area
         self._min_level = min_rate**rate_power * self._RATE_LEVELS  # min_rate on the scale Otsu splits
         self._lut = self._colour_lut(levels)
         # per colour bin: pixels seen (in counted frames), and of those, pixels changed from their background
@@ -215,13 +224,15 @@ class ColourChangeModel:
         return np.minimum(rate * self._RATE_LEVELS, self._RATE_LEVELS - 1).astype(np.uint8)
 
     def _off_border(self, bins: np.ndarray) -> np.ndarray:
-        """1 where a pixel's colour (pooled over 3x3 chromaticity bins) is not on the frame's border: the cold start."""
+        """1 where a pixel's colour (pooled over 3x3 chromaticity bins) is not on the frame's border, unless that is
+        more than ``cold_area`` of the frame (then 0 everywhere): the cold start."""
         b = self.cold_border
         if b == 0 or 2 * b >= min(bins.shape):
             return np.zeros(bins.shape, np.uint8)
         border = np.concatenate([bins[:b].ravel(), bins[-b:].ravel(), bins[b:-b, :b].ravel(), bins[b:-b, -b:].ravel()])
         seen = self._pooled(np.bincount(border, minlength=self._counts.shape[0]).astype(np.float32))
-        return (seen == 0)[bins].view(np.uint8)
+        mask = (seen == 0)[bins].view(np.uint8)
+        return mask if cv2.countNonZero(mask) <= self.cold_area * mask.size else np.zeros_like(mask)
 
     def apply(self, frame: np.ndarray) -> np.ndarray:
         """Feeds one ``[H, W, 3]`` uint8 frame to the model and returns its ``[H, W]`` uint8 {0, 1} mask."""
@@ -238,4 +249,6 @@ class ColourChangeModel:
             mask = self._off_border(bins)
         else:  # Otsu over the frame's pixels, by their colour's rate
             mask = otsu_split(self._rates()[bins], self._min_level)
+            if self._frames <= self.mean_frames:  # the background is still a mean of these very frames: see 4.
+                mask |= self._off_border(bins)
         return fill_holes(mask, int(self.max_hole * mask.size))
