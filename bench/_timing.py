@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import json
 import os
+import platform
 import statistics
 import time
 from collections.abc import Callable
+from importlib import metadata
 from pathlib import Path
 
 
@@ -28,10 +30,26 @@ def time_round_robin(fns: dict[str, Callable[[], object]], rounds: int, warmup: 
     return {k: statistics.median(v) for k, v in times.items()}
 
 
+#: the packages a bench's figures depend on: rendering (a rebuilt mujoco renders other pixels), timing, masks
+PACKAGES = ("torch", "torchrl", "tensordict", "numpy", "opencv-python-headless", "mujoco", "dm-control")
+
+
+def versions() -> dict[str, str]:
+    """Python's and the installed ``PACKAGES``' versions (a package not installed is left out)."""
+    found = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            found[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            pass
+    return found
+
+
 def write_results(out: str | Path, result: dict, lines: list[str]) -> None:
-    """Write ``<out>.json`` (the figures) and ``<out>.md`` (the table ``lines``), and print the table."""
+    """Write ``<out>.json`` (the figures, with the ``versions()`` that made them) and ``<out>.md`` (the table
+    ``lines``), and print the table."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(result, indent=2))
+    out.with_suffix(".json").write_text(json.dumps({**result, "versions": versions()}, indent=2))
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
