@@ -155,7 +155,7 @@ def main() -> None:
         row["sample_ms"] = src[row["layout"]] * 1e3
         row["sample_ratio_to_stacked"] = src[row["layout"]] / src["stacked"]
         row["bytes_ratio_to_stacked"] = row["bytes_per_transition"] / rows[0]["bytes_per_transition"]
-    result = {"command": command, "torch": torch.__version__, "threads": torch.get_num_threads(),
+    result = {"command": command, "threads": torch.get_num_threads(),
               "workers": args.workers, "steps_per_worker": args.steps, "episode_steps": args.episode_steps,
               "batch": args.batch, "rounds": args.rounds, "rows": rows}
     lines = [

@@ -52,7 +52,7 @@ def main() -> None:
         times = time_round_robin({name: update_fn(o) for name, o in VARIANTS.items()}, rounds=args.rounds)
         rows += [{"encoder": f"{layers} layers, {dim}-d", "variant": name, "seconds": t,
                   "ratio_to_base": t / times["base"]} for name, t in times.items()]
-    result = {"command": command, "torch": torch.__version__, "threads": torch.get_num_threads(),
+    result = {"command": command, "threads": torch.get_num_threads(),
               "batch": args.batch, "rounds": args.rounds, "rows": rows}
     lines = [
         f"`{command}`",

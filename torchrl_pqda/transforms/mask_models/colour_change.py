@@ -172,7 +172,6 @@ class ColourChangeModel:
         self._counts = np.zeros((self._CHROMA * self._CHROMA * levels, 2), np.float32)
         self._background: np.ndarray | None = None  # [H, W, 3] float32
         self._frames = 0
-        self._cold = True  # no frame with change counted yet
 
     @classmethod
     def _colour_lut(cls, levels: int) -> np.ndarray:
@@ -244,8 +243,7 @@ class ColourChangeModel:
             n = self._counts.shape[0]
             self._counts[:, 0] += np.bincount(bins.ravel(), minlength=n)
             self._counts[:, 1] += np.bincount(bins[changed], minlength=n)
-            self._cold = False
-        if self._cold:
+        if not self._counts[:, 0].any():  # cold: no frame counted yet (a counted frame adds all its pixels)
             mask = self._off_border(bins)
         else:  # Otsu over the frame's pixels, by their colour's rate
             mask = otsu_split(self._rates()[bins], self._min_level)
