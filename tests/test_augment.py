@@ -276,3 +276,38 @@ def test_never_keyed_on_training_and_pickles():
     t2 = pickle.loads(pickle.dumps(FBDATransform(background=_const_source(), seed=4)))
     b = t2.train()(td.clone())["pixels_aug"]
     assert torch.equal(a, b)
+
+
+def _masks_per_frame(b: int = B) -> torch.Tensor:
+    """A different foreground square in each stacked frame (as a moving agent has)."""
+    mask = torch.zeros(b, K, H, W, dtype=torch.uint8)
+    for j in range(K):
+        mask[:, j, 2 + 3 * j: 8 + 3 * j, 1 + 4 * j: 7 + 4 * j] = 1
+    return mask
+
+
+@pytest.mark.parametrize("motion", ["static", "per_frame", "pan"])
+def test_each_stacked_frame_is_replaced_under_its_own_mask(motion):
+    """Frame j keeps its pixels exactly where mask j is set and takes the background elsewhere. Fails when FBDA
+    applies one frame's mask to the whole stack (made as a bug in a copy: newest frame's mask for all k frames,
+    this test failed for every motion)."""
+    td = _batch()
+    td["mask"] = _masks_per_frame()
+    out = BackgroundReplace(background=_const_source(), motion=motion, seed=0)(td.clone())["pixels_aug"]
+    frames, aug = td["pixels"].view(B, K, 3, H, W), out.view(B, K, 3, H, W)
+    for j in range(K):
+        fg = td["mask"][:, j].bool()[:, None].expand(B, 3, H, W)
+        assert torch.equal(aug[:, j][fg], frames[:, j][fg])
+        assert (aug[:, j][~fg] % 10 == torch.arange(3).view(1, 3, 1, 1).expand(B, 3, H, W)[~fg]).all()
+
+
+def test_per_frame_motion_gives_each_stacked_frame_its_own_background():
+    td = _batch(b=32)
+    td["mask"] = torch.zeros(32, K, H, W, dtype=torch.uint8)
+    still = FBDATransform(background=_const_source(), jitter="none", motion="static", seed=0)(td.clone())
+    moving = FBDATransform(background=_const_source(), jitter="none", motion="per_frame", seed=0)(td.clone())
+    level = lambda t: t["pixels_aug"].view(32, K, 3, H, W)[:, :, 0, 0, 0]
+    assert (level(still) == level(still)[:, :1]).all()
+    assert (level(moving) != level(moving)[:, :1]).any(1).float().mean() > 0.5
+    over = RandomOverlay(background=_const_source(), alpha=1.0, motion="per_frame", seed=0)(td.clone())
+    assert (level(over) != level(over)[:, :1]).any(1).float().mean() > 0.5

@@ -128,3 +128,50 @@ def test_dmcgb_clips_decode(dmcgb_root):
     src = VideoFolderBackground(dmcgb_root / "video_hard", size=84, max_frames=30, max_videos=2)
     assert src.clip_lengths.tolist() == [30, 30]
     assert src.sample(3, 3).shape == (3, 3, 3, 84, 84)
+
+
+# ------------------------------------------------------------------------------------------- background motion
+def _stripes(n: int = 6, size: int = 32) -> BackgroundSource:
+    """Pool entry i: a horizontal ramp (column x has value 4x) plus 40 * i in the green channel, so a window's
+    position and the image it came from can both be read off the pixels."""
+    ramp = (torch.arange(size) * 4).view(1, 1, size).expand(3, size, size).clone()
+    pool = torch.stack([ramp for _ in range(n)]).to(torch.uint8)
+    pool[:, 1] = (40 * torch.arange(n)).view(n, 1, 1).to(torch.uint8)
+    return BackgroundSource(pool)
+
+
+def test_static_motion_repeats_one_image_and_per_frame_draws_one_per_frame():
+    src = _stripes()
+    still = src.sample(64, 3, generator=torch.Generator().manual_seed(0), motion="static")
+    assert (still == still[:, :1]).all()
+    moving = src.sample(64, 3, generator=torch.Generator().manual_seed(0), motion="per_frame")
+    ids = moving[:, :, 1, 0, 0] // 40  # the pool entry of each frame
+    assert (moving == src.pool[ids.long()]).all()  # each frame a whole pool image
+    assert (ids[:, 1:] != ids[:, :-1]).any(1).float().mean() > 0.8  # independent draws: most samples change
+    assert torch.equal(moving, src.sample(64, 3, generator=torch.Generator().manual_seed(0), motion="per_frame"))
+
+
+def test_pan_moves_one_image_smoothly_inside_its_borders():
+    src = _stripes()
+    out = src.sample(64, 3, generator=torch.Generator().manual_seed(1), motion="pan")
+    assert (out[:, :, 1] == out[:, :1, 1]).all()  # one image (its green level) for the whole stack
+    left = out[:, :, 0, :, 0].float().mean(-1)  # the window's left edge, read off the ramp
+    step = (left[:, 1:] - left[:, :-1]).abs()
+    assert step.max() <= 4 * 32 * 0.12 and (step > 0).float().mean() > 0.5  # moves, a few pixels a frame
+    assert out[:, :, 0].max() <= 124  # never beyond the image's right border (ramp max 4 * 31)
+    draw = src.draw(64, 3, torch.Generator().manual_seed(1), motion="pan")
+    assert draw.window.shape == (64, 3, 3) and ((draw.window[..., 0] > 0) & (draw.window[..., 0] <= 1)).all()
+    assert (draw.window[..., 1:].abs() <= 1 - draw.window[..., :1] + 1e-6).all()  # the window stays inside
+
+
+def test_video_motion_needs_clips_and_none_is_the_sources_own():
+    with pytest.raises(ValueError, match="needs a video source"):
+        _stripes().draw(2, 3, motion="video")
+    with pytest.raises(ValueError, match="'walk'"):
+        _stripes().draw(2, 3, motion="walk")
+    pool = torch.arange(30, dtype=torch.uint8).view(30, 1, 1, 1).expand(30, 3, 4, 4).contiguous()
+    clips = BackgroundSource(pool, clip_lengths=[15, 15])
+    idx = clips.draw(20, 3, torch.Generator().manual_seed(0)).idx  # None: consecutive clip frames
+    assert ((idx[:, 1:] - idx[:, :-1]) == 1).all()
+    still = clips.draw(20, 3, torch.Generator().manual_seed(0), motion="static").idx
+    assert (still == still[:, :1]).all()  # a clip's frames as stills

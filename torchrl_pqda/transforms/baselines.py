@@ -21,7 +21,7 @@ import torch.nn.functional as F
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 
-from torchrl_pqda.data.background_source import BackgroundSource
+from torchrl_pqda.data.background_source import BackgroundSource, Motion, check_motion
 from torchrl_pqda.data.backgrounds import BackgroundSpec, LazyBackground
 from torchrl_pqda.keys import PIXELS, PIXELS_AUG
 from torchrl_pqda.transforms._sampling import SamplingTransform, check_uint8_frames, key_list
@@ -44,7 +44,8 @@ class RandomOverlay(SamplingTransform):
     """SODA / SVEA random overlay: ``out = (1 - alpha) * obs + alpha * image``, one image per sample.
 
     As in DMC-GB's ``random_overlay``, one image is drawn per sample and blended into all of its stacked frames
-    (a video source gives consecutive frames instead).
+    (``motion="static"``); ``motion`` moves it across the stack as :class:`~torchrl_pqda.transforms.FBDATransform`'s
+    background (a video source gives consecutive frames by default).
 
     Args:
         in_keys: the uint8 ``[*B, 3k, H, W]`` frames, one key. Defaults to ``["pixels"]``.
@@ -53,6 +54,8 @@ class RandomOverlay(SamplingTransform):
             :func:`~torchrl_pqda.data.backgrounds.make_background` (default ``"skimage"``).
         alpha: blend weight of the image, in ``[0, 1]`` (SVEA: 0.5).
         pool_size: pool size when ``background`` is built from a config value.
+        motion: how the image moves across the stacked frames (``"static"``, ``"per_frame"``, ``"pan"``,
+            ``"video"``; ``None``: the source's own), as for ``FBDATransform``.
         seed: seed of the transform's generator.
 
     Examples:
@@ -72,6 +75,7 @@ class RandomOverlay(SamplingTransform):
         background: BackgroundSpec = "skimage",
         alpha: float = 0.5,
         pool_size: int = 1024,
+        motion: Motion | None = None,
         seed: int | None = None,
     ) -> None:
         if not isinstance(alpha, (int, float)) or not 0.0 <= alpha <= 1.0:
@@ -81,6 +85,7 @@ class RandomOverlay(SamplingTransform):
         in_keys, out_keys = _frames_in_out(type(self).__name__, in_keys, out_keys)
         super().__init__(in_keys=in_keys, out_keys=out_keys, seed=seed)
         self.alpha = float(alpha)
+        self.motion = check_motion(motion, type(self).__name__)
         self._background = LazyBackground(background, pool_size=pool_size, seed=0 if seed is None else seed)
 
     @property
@@ -92,15 +97,15 @@ class RandomOverlay(SamplingTransform):
         *_, c, h, w = pixels.shape
         n, k = pixels[..., 0, 0, 0].numel(), c // 3
         source = self._background.get((h, w))
-        idx = self._draw(lambda g: source.sample_indices(n, k, g))
-        img = source.take(idx, (h, w), pixels.device).reshape(n, k, 3, h, w)
+        bg_draw = self._draw(lambda g: source.draw(n, k, g, self.motion))
+        img = source.take(bg_draw, (h, w), pixels.device).reshape(n, k, 3, h, w)
         x = pixels.reshape(n, k, 3, h, w)
         out = torch.lerp(x.float(), img.float(), self.alpha).add_(0.5).to(torch.uint8)  # rounded, in [0, 255]
         tensordict.set(self.out_keys[0], out.reshape(pixels.shape))
         return tensordict
 
     def extra_repr(self) -> str:
-        return f"in_keys={self.in_keys}, out_keys={self.out_keys}, alpha={self.alpha}"
+        return f"in_keys={self.in_keys}, out_keys={self.out_keys}, alpha={self.alpha}, motion={self.motion!r}"
 
 
 class RandomConv(SamplingTransform):
@@ -166,6 +171,7 @@ class BackgroundReplace(FBDATransform):
         out_keys: where the result goes, one key. Defaults to ``["pixels_aug"]``.
         background: a background source or a value for ``make_background`` (default ``"skimage"``).
         pool_size: pool size when ``background`` is built from a config value.
+        motion: how the background moves across the stacked frames, as for ``FBDATransform``.
         seed: seed of the transform's generator.
 
     Examples:
@@ -188,6 +194,7 @@ class BackgroundReplace(FBDATransform):
         out_keys: Sequence[NestedKey] | None = None,
         background: BackgroundSource | str | os.PathLike = "skimage",
         pool_size: int = 1024,
+        motion: Motion | None = None,
         seed: int | None = None,
     ) -> None:
         if background is None:
@@ -198,6 +205,7 @@ class BackgroundReplace(FBDATransform):
             background=background,
             jitter="none",
             pool_size=pool_size,
+            motion=motion,
             seed=seed,
         )
 

@@ -9,7 +9,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 
-from torchrl_pqda.data.background_source import BackgroundSource
+from torchrl_pqda.data.background_source import BackgroundSource, Motion, check_motion
 from torchrl_pqda.data.backgrounds import BackgroundSpec, LazyBackground
 from torchrl_pqda.keys import MASK, PIXELS, PIXELS_AUG
 from torchrl_pqda.transforms._sampling import SamplingTransform, check_uint8_frames, key_list
@@ -48,7 +48,7 @@ class FBDATransform(SamplingTransform):
     ``out = Color(pixels) * M + b * (1 - M)``: the foreground (``mask != 0``) gets a random colour jitter
     (brightness, contrast, saturation, hue), the background is replaced by a frame ``b`` of a natural image or
     video source. One sample's jitter parameters and background are the same across its ``k`` stacked frames
-    (a video background advances one frame per stacked frame); every sample draws its own. Writes
+    (``motion`` sets how the background moves across the stack); every sample draws its own. Writes
     ``out_keys[0]`` and leaves the clean frames untouched (they feed the SAC losses, the augmented ones ``L_PAQC``).
 
     The default jitter (``jitter="matrix"``) is a fast *approximation* of torchvision's HSV colour jitter:
@@ -77,6 +77,10 @@ class FBDATransform(SamplingTransform):
         jitter: ``"matrix"`` (fast, approximate hue) or ``"hsv"`` (exact, slow), or ``"none"`` to skip the
             foreground jitter (background-only replacement).
         pool_size: pool size when ``background`` is built from a config value.
+        motion: how the background moves across a sample's stacked frames: ``"static"`` (one image),
+            ``"per_frame"`` (an image per frame, the paper's ``b_t``), ``"pan"`` (one image, panned and zoomed),
+            ``"video"`` (consecutive clip frames; a video source), or ``None``: the source's own (``"video"``
+            for a video source, else ``"static"``). See :mod:`torchrl_pqda.data.background_source`.
         seed: seed of this transform's generator (see :meth:`set_seed`).
 
     Examples:
@@ -108,6 +112,7 @@ class FBDATransform(SamplingTransform):
         hue: float | Sequence[float] = DEFAULT_JITTER["hue"],
         jitter: Literal["matrix", "hsv", "none"] = "matrix",
         pool_size: int = 1024,
+        motion: Motion | None = None,
         seed: int | None = None,
     ) -> None:
         if jitter not in ("matrix", "hsv", "none"):
@@ -123,6 +128,7 @@ class FBDATransform(SamplingTransform):
         self.saturation = jitter_range(saturation, "saturation")
         self.hue = jitter_range(hue, "hue", center=0.0, bound=(-0.5, 0.5))
         self.jitter = jitter
+        self.motion = check_motion(motion, owner)
         self._background = LazyBackground(background, pool_size=pool_size, seed=0 if seed is None else seed)
 
     @property
@@ -162,17 +168,17 @@ class FBDATransform(SamplingTransform):
         # one locked draw per batch: jitter parameters, then background indices (prefetch threads share us)
         def draw(g: torch.Generator) -> tuple[JitterParams | None, torch.Tensor | None]:
             params = self._draw_params(n, g) if self.jitters else None
-            idx = source.sample_indices(n, k, g) if source is not None else None
-            return params, idx
+            bg_draw = source.draw(n, k, g, self.motion) if source is not None else None
+            return params, bg_draw
 
-        params, idx = self._draw(draw)
+        params, bg_draw = self._draw(draw)
         # eq. 3, A_fg: Color(o_t) on the foreground
         if params is not None:
             fg = color_jitter(frames, params, self.jitter, out_dtype=torch.uint8)
         else:
             fg = frames
         # eq. 3, A_bg: b_t ~ D on the background; the sum of the two paths is a select
-        bg = source.take(idx, (h, w), pixels.device) if source is not None else frames
+        bg = source.take(bg_draw, (h, w), pixels.device) if source is not None else frames
         out = masked_select(fg_mask, fg, bg)
         tensordict.set(self.out_keys[0], out.reshape(pixels.shape))
         return tensordict
@@ -181,5 +187,5 @@ class FBDATransform(SamplingTransform):
         return (
             f"in_keys={self.in_keys}, out_keys={self.out_keys}, "
             f"brightness={self.brightness}, contrast={self.contrast}, saturation={self.saturation}, hue={self.hue}, "
-            f"jitter={self.jitter!r}, background={self._background.source or self._background.spec!r}"
+            f"jitter={self.jitter!r}, motion={self.motion!r}, background={self._background.source or self._background.spec!r}"
         )
