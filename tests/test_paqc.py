@@ -85,6 +85,47 @@ def test_reduce_heads_min_and_sac_terms_unchanged():
     assert "loss_paqc" not in plain
 
 
+@torch.no_grad()
+def test_reduce_heads_sum_weighs_each_head_as_the_critic_loss_does():
+    td = batch()
+    loss = make_loss(lmbda=0.7, reduce_heads="sum")
+    out = loss(td.clone())
+    a_prime = mu(loss, td["feature_aug"])
+    gap = (q_heads(loss, td["feature"], td["action"]) - q_heads(loss, td["feature_aug"], a_prime)).pow(2)
+    torch.testing.assert_close(out["loss_paqc"], 0.7 * gap.sum(0).mean())  # summed over heads, as L_Q
+    mean = make_loss(lmbda=0.7, reduce_heads="mean")(td.clone())["loss_paqc"]
+    torch.testing.assert_close(out["loss_paqc"], loss.num_qvalue_nets * mean)
+
+
+@torch.no_grad()
+def test_clean_action_policy_compares_q_at_the_policy_mean_on_both_sides():
+    """Theorem 1's form: ``(Q(s, mu(s)) - Q(Aug(s), mu(Aug(s))))^2``; an identical view gives exactly 0, where
+    eq. 5's buffer action leaves the action gap."""
+    td = batch()
+    loss = make_loss(lmbda=0.7, clean_action="policy")
+    out = loss(td.clone())
+    q_pol = q_heads(loss, td["feature"], mu(loss, td["feature"]))
+    q_aug = q_heads(loss, td["feature_aug"], mu(loss, td["feature_aug"]))
+    torch.testing.assert_close(out["loss_paqc"], 0.7 * (q_pol - q_aug).pow(2).mean(0).mean())
+    same = td.clone()
+    same["feature_aug"] = td["feature"]
+    assert float(loss(same.clone())["loss_paqc"]) == 0.0
+    assert float(make_loss(clean_action="buffer")(same.clone())["loss_paqc"]) > 0  # the action gap remains
+
+
+@torch.no_grad()
+def test_view_and_action_gaps_are_logged_apart():
+    td = batch()
+    loss = make_loss()
+    out = loss(td.clone())
+    q = q_heads(loss, td["feature"], td["action"])
+    q_pol = q_heads(loss, td["feature"], mu(loss, td["feature"]))
+    q_aug = q_heads(loss, td["feature_aug"], mu(loss, td["feature_aug"]))
+    torch.testing.assert_close(out["q_gap_view"], (q_pol - q_aug).abs().mean())
+    torch.testing.assert_close(out["q_gap_action"], (q - q_pol).abs().mean())
+    assert "q_gap_view" not in make_loss(consistency="svea")(td.clone())
+
+
 def _grads(loss, key, td):
     for p in loss.parameters():
         p.grad = None
@@ -153,7 +194,8 @@ def test_observation_key_must_be_read_by_the_networks():
 
 
 def test_bad_options_raise_with_the_value():
-    for kw, match in [({"consistency": "qq"}, "qq"), ({"reduce_heads": "max"}, "max"), ({"lmbda": -1}, "-1")]:
+    for kw, match in [({"consistency": "qq"}, "qq"), ({"reduce_heads": "max"}, "max"), ({"lmbda": -1}, "-1"),
+                      ({"clean_action": "next"}, "next"), ({"consistency": "svea", "clean_action": "policy"}, "svea")]:
         with pytest.raises(ValueError, match=match):
             make_loss(**kw)
 

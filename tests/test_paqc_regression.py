@@ -95,6 +95,7 @@ def run(consistency: str, reduce_heads: str) -> dict[str, float]:
 @pytest.mark.parametrize("case", sorted(RECORDED), ids=lambda c: "-".join(c))
 def test_loss_values_match_the_recorded_implementation(case):
     got = run(*case)
-    assert set(got) == set(RECORDED[case])
+    added = {"q_gap_view", "q_gap_action"} if case[0] == "paqc" else set()  # diagnostics logged since
+    assert set(got) == set(RECORDED[case]) | added
     for key, expected in RECORDED[case].items():
         assert got[key] == pytest.approx(expected, rel=1e-5, abs=1e-7), key

@@ -100,7 +100,8 @@ class SACConfig:
     lmbda: float = 1.0  # weight of the consistency term in the critic loss
     detach_clean_q: bool = True  # Q(s, a) is the target side of L_PAQC
     detach_policy_action: bool = True  # a' = mu(Aug(s)) carries no gradient to the actor
-    reduce_heads: Literal["mean", "min"] = "mean"
+    reduce_heads: Literal["mean", "sum", "min"] = "mean"  # L_PAQC over the Q heads
+    clean_action: Literal["buffer", "policy"] = "buffer"  # L_PAQC's clean side: Q(s, a) (eq. 5) or Q(s, mu(s))
     views: dict = field(default_factory=lambda: dict(VIEWS))  # frame key -> feature key, clean view first
     precision: Precision = "fp32"  # encoder convs: fp32 | bf16 | auto (bf16 where the device computes it natively)
     channels_last: bool = False  # NHWC conv layout (faster on CPU: results/bench/update_speed.md)
@@ -189,14 +190,11 @@ class PixelSAC(nn.Module):
         if config.compile:
             self.encoder.module.compile()
             self.target_encoder.module.compile()
+        terms = ("consistency", "lmbda", "detach_clean_q", "detach_policy_action", "reduce_heads", "clean_action")
         self.loss = PAQCLoss(
             self.actor,
             self.qvalue,
-            consistency=config.consistency,
-            lmbda=config.lmbda,
-            detach_clean_q=config.detach_clean_q,
-            detach_policy_action=config.detach_policy_action,
-            reduce_heads=config.reduce_heads,
+            **{name: getattr(config, name) for name in terms},  # the consistency term's options, as named
             loss_function="l2",
             alpha_init=config.init_temperature,
             action_spec=action_spec,

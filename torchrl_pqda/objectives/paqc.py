@@ -46,7 +46,11 @@ class PAQCLoss(PixelSACLoss):
       With ``False``, ``L_PAQC`` also reaches the actor parameters through ``a'``. In both cases the actor
       reads detached features, so this path never reaches the encoder.
     - ``reduce_heads="mean"``: the squared gap is averaged over the Q heads ("mean over both Q heads");
-      ``"min"`` compares ``min_i Q_i`` on both sides instead.
+      ``"sum"`` sums it over the heads, as ``L_Q`` and SVEA's term are (so ``lmbda`` weighs each head as
+      ``L_Q`` does; ``"mean"`` halves it with two heads); ``"min"`` compares ``min_i Q_i`` on both sides.
+    - ``clean_action="buffer"``: the clean side is ``Q(s, a)`` with the buffer action, eq. 5 as written. That
+      leaves a gap ``Q(s, a) - Q(s, mu(s))`` even for an encoder that ignores the augmentation; Theorem 1's bound
+      assumes ``a = mu(s)``, which ``"policy"`` uses: ``(Q(s, mu(s)) - Q(Aug(s), mu(Aug(s))))^2``.
 
     Args:
         actor_network, qvalue_network: as for :class:`~torchrl.objectives.SACLoss` (actor and Q heads reading
@@ -54,13 +58,15 @@ class PAQCLoss(PixelSACLoss):
         consistency: which consistency term (see above).
         lmbda: the weight ``lambda``; ``loss_paqc`` (or ``loss_svea``) is returned already multiplied by it,
             so that the sum of the ``loss_*`` entries is the full objective.
-        detach_clean_q, detach_policy_action, reduce_heads: see above.
+        detach_clean_q, detach_policy_action, reduce_heads, clean_action: see above.
         **kwargs: forwarded to ``SACLoss`` (``loss_function``, ``alpha_init``, ``num_qvalue_nets``,
             ``reduction``, ``scalar_output_mode``, ...).
 
     The output holds ``loss_actor``, ``loss_qvalue``, ``loss_alpha``, ``loss_paqc`` (or ``loss_svea``), and the
     diagnostics ``alpha``, ``entropy``, ``q_mean`` (mean clean Q), ``q_aug_mean`` and ``q_gap`` (mean
-    ``|Q(s, a) - Q(Aug(s), a*)|`` over heads and batch). With ``reduction="none"`` the ``loss_*`` entries are
+    ``|Q(s, a) - Q(Aug(s), a*)|`` over heads and batch); with ``"paqc"`` also ``q_gap_view``
+    (``|Q(s, mu(s)) - Q(Aug(s), mu(Aug(s)))|``: what the augmentation alone moves) and ``q_gap_action``
+    (``|Q(s, a) - Q(s, mu(s))|``: the buffer action's part), whatever ``clean_action``. With ``reduction="none"`` the ``loss_*`` entries are
     per sample (the output's batch size is the input's) and the scalar diagnostics follow ``SACLoss``'s
     ``scalar_output_mode`` (``"exclude"``: left out; ``"non_tensor"``: kept as non-tensor entries).
 
@@ -115,15 +121,20 @@ class PAQCLoss(PixelSACLoss):
         lmbda: float = 1.0,
         detach_clean_q: bool = True,
         detach_policy_action: bool = True,
-        reduce_heads: Literal["mean", "min"] = "mean",
+        reduce_heads: Literal["mean", "sum", "min"] = "mean",
+        clean_action: Literal["buffer", "policy"] = "buffer",
         **kwargs,
     ) -> None:
         if consistency not in ("paqc", "q_orig", "svea", "none"):
             raise ValueError(
                 f"consistency must be one of 'paqc', 'q_orig', 'svea', 'none'; got {consistency!r}."
             )
-        if reduce_heads not in ("mean", "min"):
-            raise ValueError(f"reduce_heads must be 'mean' or 'min', got {reduce_heads!r}.")
+        if reduce_heads not in ("mean", "sum", "min"):
+            raise ValueError(f"reduce_heads must be 'mean', 'sum' or 'min', got {reduce_heads!r}.")
+        if clean_action not in ("buffer", "policy"):
+            raise ValueError(f"clean_action must be 'buffer' or 'policy', got {clean_action!r}.")
+        if clean_action == "policy" and consistency != "paqc":
+            raise ValueError(f"clean_action='policy' is a choice of consistency='paqc' (eq. 5), got {consistency!r}.")
         if lmbda < 0:
             raise ValueError(f"lmbda must be >= 0, got {lmbda}.")
         # set before SACLoss.__init__, whose set_keys call reads them through _set_in_keys
@@ -132,9 +143,12 @@ class PAQCLoss(PixelSACLoss):
         self.detach_clean_q = detach_clean_q
         self.detach_policy_action = detach_policy_action
         self.reduce_heads = reduce_heads
+        self.clean_action = clean_action
         super().__init__(actor_network, qvalue_network, **kwargs)
         extra = {"none": [], "svea": ["loss_svea"]}.get(consistency, ["loss_paqc"])
         diagnostics = ["q_mean"] + ([] if consistency == "none" else ["q_aug_mean", "q_gap"])
+        if consistency == "paqc":
+            diagnostics += ["q_gap_view", "q_gap_action"]
         self.out_keys = [*self.out_keys, *extra, *diagnostics]
         self._shared_pass: dict[str, torch.Tensor] | None = None
 
@@ -178,42 +192,52 @@ class PAQCLoss(PixelSACLoss):
         with set_exploration_type(ExplorationType.DETERMINISTIC), params.to_module(self.actor_network):
             return self.actor_network.get_dist(td).deterministic_sample
 
-    def _q_values(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """Twin-Q values ``[num_q, B]`` of the clean rows and, unless ``"none"``, of the augmented rows."""
+    def _q_values(self, tensordict: TensorDictBase) -> list[torch.Tensor]:
+        """Twin-Q values ``[num_q, B]``: ``Q(s, a)``; unless ``"none"``, the augmented rows; with ``"paqc"``,
+        ``Q(s, mu(s))`` last (the policy-aligned clean side, and the view and action gaps' reference)."""
         td_q = tensordict.select(*self.qvalue_network.in_keys, strict=False)
         if self.consistency == "none":
-            return sac.twin_q(self, td_q), None
+            return [sac.twin_q(self, td_q)]
         td_aug = td_q.clone(False)
         td_aug.set(self.tensor_keys.observation, tensordict.get(self.tensor_keys.observation_aug))
+        rows = [td_q, td_aug]
         if self.consistency == "paqc":  # eq. 5: a' = mu(Aug(s)); q_orig (eq. 4) keeps the buffer action
             td_aug.set(self.tensor_keys.action, self.policy_mean(tensordict, self.actor_key(augmented=True)))
-        batch = td_q.shape[0]
-        q = sac.twin_q(self, torch.cat([td_q, td_aug], 0))  # one call: clean and augmented rows together
-        return q[:, :batch], q[:, batch:]
+            td_pol = td_q.clone(False)
+            td_pol.set(self.tensor_keys.action, self.policy_mean(tensordict, self.actor_key()))
+            rows.append(td_pol)
+        q = sac.twin_q(self, torch.cat(rows, 0))  # one call: every row set together
+        return list(q.chunk(len(rows), dim=1))
 
     def qvalue_v2_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """``L_Q`` (TorchRL's SAC v2 critic loss, summed over the Q heads) and, from the same Q pass, the
         consistency term (``loss_paqc`` or ``loss_svea``) and the Q diagnostics, returned in the metadata."""
         target = sac.td_target(self, tensordict)
-        q, q_aug = self._q_values(tensordict)
+        q, *views = self._q_values(tensordict)
         loss_qvalue = distance_loss(q, target.expand_as(q), loss_function=self.loss_function).sum(0)
         metadata = {"td_error": (q - target).abs().detach().max(0)[0], "q_mean": q.detach().mean()}
-        if q_aug is not None:
-            metadata.update(self._consistency_terms(q, q_aug, target, tensordict))
+        if views:
+            metadata.update(self._consistency_terms(q, *views, target=target, tensordict=tensordict))
         if self._shared_pass is not None:  # inside forward: hand the terms over (SACLoss keeps td_error only)
             self._shared_pass.update(metadata)
         return sac.reduce(self, loss_qvalue, tensordict), metadata
 
-    def _consistency_terms(self, q, q_aug, target, tensordict) -> dict[str, torch.Tensor]:
+    def _consistency_terms(self, q, q_aug, q_pol=None, *, target, tensordict) -> dict[str, torch.Tensor]:
         terms = {"q_aug_mean": q_aug.detach().mean(), "q_gap": (q - q_aug).detach().abs().mean()}
+        if q_pol is not None:
+            terms["q_gap_view"] = (q_pol - q_aug).detach().abs().mean()
+            terms["q_gap_action"] = (q - q_pol).detach().abs().mean()
         if self.consistency == "svea":
             # SVEA: the augmented view regresses to the same TD target as the clean one.
             loss = distance_loss(q_aug, target.expand_as(q_aug), loss_function=self.loss_function).sum(0)
             terms["loss_svea"] = self.lmbda * sac.reduce(self, loss, tensordict)
             return terms
-        q_ref = q.detach() if self.detach_clean_q else q
+        q_ref = q_pol if self.clean_action == "policy" else q
+        q_ref = q_ref.detach() if self.detach_clean_q else q_ref
         if self.reduce_heads == "min":
             gap = (q_ref.min(0)[0] - q_aug.min(0)[0]).pow(2)
+        elif self.reduce_heads == "sum":  # as L_Q and SVEA's term: each head weighs lambda
+            gap = (q_ref - q_aug).pow(2).sum(0)
         else:  # eq. 5 (and eq. 4 for q_orig): the squared gap averaged over both Q heads
             gap = (q_ref - q_aug).pow(2).mean(0)
         terms["loss_paqc"] = self.lmbda * sac.reduce(self, gap, tensordict)
