@@ -37,7 +37,8 @@ agent:
   lmbda: ${algo.lmbda}      # weight of the consistency term: L_critic = L_Q + lambda * L_cons
   detach_clean_q: ${oc.select:algo.detach_clean_q,true}  # Q(s, a) is the (detached) target side of L_PAQC (SGQN: false)
   detach_policy_action: true  # a' = mu(Aug(s)) sends no gradient to the actor
-  reduce_heads: mean        # mean over Q heads (eq. 5) or min
+  reduce_heads: ${oc.select:algo.reduce_heads,mean}  # L_PAQC over the Q heads: mean (eq. 5) | sum (as L_Q, SVEA) | min
+  clean_action: ${oc.select:algo.clean_action,buffer}  # L_PAQC's clean side: buffer Q(s, a) (eq. 5) | policy Q(s, mu(s)) (Thm 1)
   channels_last: true       # NHWC conv layout for the encoder (faster on CPU, fp32 and bf16)
   compile: false            # torch.compile the encoder: a 1.5 min first update here, then no faster
   aug_view: ${oc.select:algo.aug_view,pixels_aug}  # frames the consistency term reads: pixels_aug (sampling) or pixels_masked (SGQN, in the update)
@@ -84,6 +85,7 @@ augment:
   kind: ${algo.augment}     # none, a key of augment.kinds, or a list of keys (applied in order): the augmented views
   background: skimage       # skimage (11 bundled photographs; 5 more are held out as test videos), a folder of images / videos, or a _target_ node
   pool_size: 512            # background images/frames decoded into the in-memory pool
+  motion: ${oc.select:algo.motion,null}  # background across the stack: static | per_frame | pan | video (clips); null: video for clips, else static
   overlay_alpha: 0.5        # RandomOverlay mixing weight (SVEA/SODA)
   on_stored: [shift, shifted]  # augmentations that read the stored frames (run before the shift, not after it)
   kinds:                    # replay-buffer augmentations (hydra _target_); each gets seed=seed+4 unless it sets one
@@ -91,10 +93,12 @@ augment:
       _target_: torchrl_pqda.transforms.FBDATransform
       background: ${augment.background}  # see augment.background
       pool_size: ${augment.pool_size}    # see augment.pool_size
+      motion: ${augment.motion}          # see augment.motion
     bg_only:                # background replaced, foreground kept (SGQN style; Fig. 6 ablation)
       _target_: torchrl_pqda.transforms.BackgroundReplace
       background: ${augment.background}  # see augment.background
       pool_size: ${augment.pool_size}    # see augment.pool_size
+      motion: ${augment.motion}          # see augment.motion
     fg_jitter:              # foreground colour jitter, background kept (ablation)
       _target_: torchrl_pqda.transforms.ForegroundJitter
     overlay:                # (1 - a) * frames + a * natural image (SODA / SVEA)
@@ -102,6 +106,7 @@ augment:
       alpha: ${augment.overlay_alpha}    # see augment.overlay_alpha
       background: ${augment.background}  # see augment.background
       pool_size: ${augment.pool_size}    # see augment.pool_size
+      motion: ${augment.motion}          # see augment.motion
     conv:                   # random 3x3 convolution per sample (DMC-GB's random_conv)
       _target_: torchrl_pqda.transforms.RandomConv
     shift:                  # an independent random shift of the stored frames (the sac_paqc ablation)
@@ -118,12 +123,14 @@ augment:
       alpha: ${augment.overlay_alpha}    # see augment.overlay_alpha
       background: ${augment.background}  # see augment.background
       pool_size: ${augment.pool_size}    # see augment.pool_size
+      motion: ${augment.motion}          # see augment.motion
     overlay_sgqn:           # SGQN's overlay of the (shifted) frames, read by its attribution predictor
       _target_: torchrl_pqda.transforms.RandomOverlay
       out_keys: [pixels_overlay]  # beside pixels_aug, which SGQN does not use
       alpha: ${augment.overlay_alpha}    # see augment.overlay_alpha
       background: ${augment.background}  # see augment.background
       pool_size: ${augment.pool_size}    # see augment.pool_size
+      motion: ${augment.motion}          # see augment.motion
     srm:                    # SRM: a random ring of the frames' Fourier spectrum zeroed, in place, after the shift
       _target_: torchrl_pqda.transforms.SpectrumRandomMask
       p: 0.5                # DinoMini00/SMG random_mask_freq_v2: masked half the time, once per batch
@@ -180,6 +187,7 @@ eval:
   video_hard_dir: null      # clip folder of video_hard (overrides <dmcgb_root>/video_hard)
   color_dir: null           # folder with color_easy.pt / color_hard.pt (overrides the root; null: root's or noise model)
   save_video: false         # write an mp4 of the first eval episode
+  probe_steps: 100          # invariance probe at each eval (torchrl_pqda/probe.py): agent steps of its rollout; 0: off
 
 logger:
   backend: csv              # csv | tensorboard | wandb (offline unless WANDB_MODE is set)

@@ -37,18 +37,22 @@ from torchrl_pqda.factories import (
 )
 from torchrl_pqda.keys import TRAJ_ID
 from torchrl_pqda.mask_quality import MaskMonitor
+from torchrl_pqda.probe import make_probe
 from torchrl_pqda.run_logs import truncate_csv_logs
 from torchrl_pqda.sweep import claim_run_dir, current_job, threads_per_job
 from torchrl_pqda.training import make_logger, metrics_mean, record_video
 
 
-def evaluate_agent(cfg, agent, make_eval_env, logger, frames: int, run_dir: Path) -> float:
-    """Deterministic returns on the train look and the configured test modes, logged per mode."""
+def evaluate_agent(cfg, agent, make_eval_env, logger, frames: int, run_dir: Path, probe=None) -> float:
+    """Deterministic returns on the train look and the configured test modes, logged per mode; the invariance
+    probe's ratios and action gaps."""
     agent.policy.eval()
     seed = cfg.seed + cfg.eval.seed_offset
     records = evaluate(agent.policy, make_eval_env, ["train", *cfg.eval.modes], cfg.eval.episodes, seed)
     if cfg.eval.save_video:
         record_video(make_eval_env("train", seed), agent.policy, run_dir / f"eval_train_{frames}.mp4")
+    for name, value in (probe(agent.policy) if probe else {}).items():
+        logger.log_scalar(f"probe/{name}", value, step=frames)
     agent.policy.train()
     means = {row["mode"]: row["mean"] for row in summarise(records)}
     for mode, value in means.items():
@@ -93,12 +97,13 @@ def main(cfg: DictConfig) -> None:
                          group=f"{cfg.algo.name}-{cfg.env.task}")
     repeat, total = cfg.env.action_repeat, cfg.collect.frames
     report_env = functools.partial(make_train_env, cfg, seed=cfg.seed + cfg.eval.seed_offset)
+    probe = make_probe(plain_cfg, sources, make_eval_env)  # eval.probe_steps; None when 0
     masks = MaskMonitor(report_env if cfg.mask.kind != "none" else None, cfg.mask.report_every, cfg.mask.report_steps)
 
     def evaluate_if_due() -> None:  # a period boundary passed since the last evaluation, or the budget's end
         frames, every, done = counters["frames"], cfg.eval.every_frames, counters["evaluated"]
         if frames // every > done // every or (frames >= total and done < frames):
-            counters["last_eval"] = evaluate_agent(cfg, agent, make_eval_env, logger, frames, run_dir)
+            counters["last_eval"] = evaluate_agent(cfg, agent, make_eval_env, logger, frames, run_dir, probe)
             counters["evaluated"] = frames
             record_evaluation(run_dir, frames)
             masks.evaluated(logger, agent.policy, frames)  # mask/fraction_collected, a mask report every N

@@ -69,3 +69,35 @@ def test_workers_store_separate_trajectories_with_their_masks(workers, tmp_path)
 def test_frames_per_batch_and_workers_are_checked():
     with pytest.raises(ValueError, match=r"collect.workers and collect.frames_per_batch must be >= 1, got 0"):
         make_collector(config("collect.workers=0"), None, total_frames=8)
+
+
+def _shift(x: torch.Tensor, dy: int, dx: int, pad: int = 4) -> torch.Tensor:
+    """DrQ's shift written out: replicate-pad by ``pad``, crop at ``(dy, dx)`` (``(pad, pad)``: identity)."""
+    h, w = x.shape[-2:]
+    padded = torch.nn.functional.pad(x[None].float(), [pad] * 4, mode="replicate")[0]
+    return padded[..., dy:dy + h, dx:dx + w].to(x.dtype)
+
+
+def test_a_sampled_batch_has_each_mask_channel_shifted_with_its_own_frame(tmp_path):
+    """Through the recipe's own buffer and transforms (pqda: shift, then FBDA), every sampled mask channel is its
+    stored mask shifted by the offset that took its stored frame to the sampled one. Fails when the shift moves
+    the frames but not the mask (made as a bug in a copy: ``RandomShift([PIXELS])`` in
+    ``make_sampling_transforms``; this test failed with a mask left unshifted)."""
+    cfg = config("algo=pqda", "env.image_size=32", "task.action_repeat=100", "budget.frames=4800",
+                 "buffer.batch_size=32")
+    env = make_train_env(cfg)
+    buffer = make_buffer(cfg, scratch_dir=str(tmp_path))
+    for batch in make_collector(cfg, RandomPolicy(env.action_spec), total_frames=30, env=env):
+        buffer.extend(select_stored(batch))
+    sampled, info = buffer.sample(return_info=True)
+    stored = buffer.storage.get(info["index"])
+    assert "pixels_aug" in sampled  # FBDA ran after the shift
+    moved = 0
+    for i in range(32):
+        offsets = [(dy, dx) for dy in range(9) for dx in range(9)
+                   if torch.equal(_shift(stored[PIXELS][i], dy, dx), sampled[PIXELS][i])]
+        assert offsets, f"sample {i}: the sampled frames are no shift of the stored ones"
+        assert any(torch.equal(_shift(stored[MASK][i], dy, dx), sampled[MASK][i]) for dy, dx in offsets), i
+        moved += offsets != [(4, 4)]
+    assert moved > 16  # the shift is not the identity for most samples
+    assert stored[MASK].float().mean() > 0  # real masks, so an unshifted one differs

@@ -133,6 +133,7 @@ def validate_config(cfg: Any) -> None:
         torchrl_pqda.config_checks.ConfigError: agent.lmbda=nan: expected a finite number in [0.0, inf).
     """
     import torchrl_pqda.factories  # noqa: F401 - registers ${pqda.mul:...}, which the budgets use
+    from torchrl_pqda.data.background_source import MOTIONS
     from torchrl_pqda.envs.looks import looks_for
     from torchrl_pqda.envs.tasks import TASKS, task_family
     from torchrl_pqda.objectives.paqc import Consistency
@@ -179,13 +180,16 @@ def validate_config(cfg: Any) -> None:
                   "target_update_freq"):
         f.integer(f"agent.{field}", 1)
     f.choice("agent.consistency", get_args(Consistency))
-    f.choice("agent.reduce_heads", ("mean", "min"))
+    f.choice("agent.reduce_heads", ("mean", "sum", "min"))
+    f.choice("agent.clean_action", ("buffer", "policy"))
 
     f.integer("augment.pool_size", 1)
+    f.choice("augment.motion", (None, *MOTIONS))
     _check_background(f)
 
     f.integer("eval.every_frames", 1)
     f.integer("eval.episodes", 1)
+    f.integer("eval.probe_steps", 0, optional=True)
     modes = f.get("eval.modes", [])
     if not isinstance(modes, (list, tuple)):
         raise f.fail("eval.modes", "a list of mode names, e.g. [color_hard, video_hard]")

@@ -1,0 +1,58 @@
+"""The invariance probe: its ratio's definition, its views, and the recipe's config building it."""
+
+import math
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from torchrl_pqda.eval_sources import EvalSources
+from torchrl_pqda.evaluation import mode_env_factory
+from torchrl_pqda.factories import make_agent, make_train_env
+from torchrl_pqda.probe import InvarianceProbe, invariance_ratio, make_probe
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def config(*overrides):
+    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+        cfg = compose("config", overrides=["budget=smoke", "augment.pool_size=8", "env.image_size=32", *overrides])
+    return OmegaConf.to_container(cfg, resolve=True)
+
+
+def test_ratio_is_zero_for_the_same_features_and_scale_free():
+    g = torch.Generator().manual_seed(0)
+    clean = torch.randn(50, 6, generator=g)
+    assert invariance_ratio(clean, clean) == 0.0
+    noise = 0.1 * torch.randn(50, 6, generator=g)
+    small = invariance_ratio(clean, clean + noise, torch.Generator().manual_seed(1))
+    assert 0 < small < 0.2
+    scaled = invariance_ratio(10 * clean, 10 * (clean + noise), torch.Generator().manual_seed(1))
+    assert scaled == pytest.approx(small, rel=1e-5)  # a rescaled encoder reads the same
+    with pytest.raises(ValueError, match=r"\(50, 6\)"):
+        invariance_ratio(clean, clean[:10])
+
+
+def test_probe_of_a_pqda_run_reads_every_view_on_the_same_states():
+    cfg = config("algo=pqda", "eval.modes=[color_hard,video_hard]", "eval.probe_steps=6")
+    sources = EvalSources()
+    probe = make_probe(cfg, sources, mode_env_factory(cfg["env"], sources=sources))
+    assert probe.views == ["own", "still", "moving", "color_hard", "video_hard"]
+    assert probe.pasted["moving"].motion == "pan"  # the embedded test source is still photographs
+    agent = make_agent(cfg, make_train_env(cfg))
+    frames = probe.frames(agent.policy)
+    clean = frames["clean"]
+    assert clean.shape == (6, 9, 32, 32)
+    for view in probe.views:  # each view shows the same states: it differs from the clean frames, not in shape
+        assert frames[view].shape == clean.shape and not torch.equal(frames[view], clean), view
+    out = probe(agent.policy)
+    assert set(out) == {f"{k}_{v}" for k in ("ratio", "action_gap") for v in probe.views}
+    assert all(math.isfinite(v) and v >= 0 for v in out.values())
+
+
+def test_probe_is_off_at_zero_steps_and_refuses_one():
+    assert make_probe(config("eval.probe_steps=0"), EvalSources(), None) is None
+    with pytest.raises(ValueError, match="steps"):
+        InvarianceProbe(None, None, steps=1)
