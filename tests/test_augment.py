@@ -311,3 +311,44 @@ def test_per_frame_motion_gives_each_stacked_frame_its_own_background():
     assert (level(moving) != level(moving)[:, :1]).any(1).float().mean() > 0.5
     over = RandomOverlay(background=_const_source(), alpha=1.0, motion="per_frame", seed=0)(td.clone())
     assert (level(over) != level(over)[:, :1]).any(1).float().mean() > 0.5
+
+
+def _hsv_reference(frame: torch.Tensor, b: float, c: float, s: float, h: float) -> torch.Tensor:
+    """torchvision's ColorJitter maps in its documented definitions, one frame ``[3, H, W]`` in [0, 1]:
+    brightness ``x * b``; contrast, a blend with the mean of the greyscale image; saturation, a blend with the
+    greyscale image (ITU-R 601 luma); hue, a shift of HSV's hue by ``h`` turns (``colorsys``, pixel by pixel)."""
+    grey = lambda x: 0.299 * x[0] + 0.587 * x[1] + 0.114 * x[2]
+    x = (frame * b).clamp(0, 1)
+    x = (c * x + (1 - c) * grey(x).mean()).clamp(0, 1)
+    x = (s * x + (1 - s) * grey(x)).clamp(0, 1)
+    out = torch.empty_like(x)
+    for i in range(x.shape[1]):
+        for j in range(x.shape[2]):
+            hh, ss, vv = colorsys.rgb_to_hsv(*x[:, i, j].tolist())
+            out[:, i, j] = torch.tensor(colorsys.hsv_to_rgb((hh + h) % 1.0, ss, vv))
+    return out
+
+
+@pytest.mark.parametrize("b, c, s, h", [(1.3, 1, 1, 0), (1, 0.6, 1, 0), (1, 1, 0.5, 0), (1, 1, 1, 0.25),
+                                        (0.8, 1.2, 1.4, -0.4)])
+def test_hsv_jitter_is_torchvisions_colour_jitter(b, c, s, h):
+    """Fails when a step departs from torchvision's definition (made as a bug in a copy: contrast blending with
+    the mean of all channels instead of the greyscale mean; the contrast cases failed)."""
+    g = torch.Generator().manual_seed(3)
+    frames = torch.randint(0, 256, (1, 2, 3, 6, 6), dtype=torch.uint8, generator=g)
+    params = JitterParams(*(torch.tensor([float(v)]) for v in (b, c, s, h)))
+    out = color_jitter_hsv(frames, params) / 255
+    for k in range(2):
+        torch.testing.assert_close(out[0, k], _hsv_reference(frames[0, k].float() / 255, b, c, s, h), atol=2e-3, rtol=0)
+
+
+def test_matrix_jitter_is_exact_for_brightness_contrast_and_saturation():
+    """Without clamping (mid-range pixels, mild factors) the fast matrix form gives torchvision's brightness,
+    contrast and saturation exactly; only its hue is an approximation."""
+    g = torch.Generator().manual_seed(4)
+    frames = torch.randint(90, 160, (1, 1, 3, 6, 6), dtype=torch.uint8, generator=g)
+    for b, c, s in [(1.2, 1, 1), (1, 0.7, 1), (1, 1, 0.6), (1.1, 0.8, 1.3)]:
+        params = JitterParams(*(torch.tensor([float(v)]) for v in (b, c, s, 0.0)))
+        out = color_jitter_matrix(frames, params) / 255
+        ref = _hsv_reference(frames[0, 0].float() / 255, b, c, s, 0.0)
+        torch.testing.assert_close(out[0, 0], ref, atol=2e-3, rtol=0)

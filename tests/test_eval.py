@@ -97,3 +97,33 @@ def _write_clips(folder, n: int = 2) -> None:
         for _ in range(3):
             w.write(np.full((32, 32, 3), 60 * (i + 1), np.uint8))
         w.release()
+
+
+def test_evaluate_runs_the_policys_deterministic_action():
+    """A stochastic actor (its samples differ from its mean): every action evaluation took is the mean on the
+    frames it saw. Fails when the rollout samples (made as a bug in a copy: ``set_exploration_type`` dropped
+    from ``evaluate``; this test failed)."""
+    from tensordict import TensorDict
+    from tensordict.nn import TensorDictSequential
+    from torchrl.data import Bounded
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from torchrl_pqda.modules.heads import make_actor
+
+    torch.manual_seed(0)
+    features = TensorDictModule(lambda p: p.float().flatten(-3)[..., :8] / 255, ["pixels"], ["feature"])
+    actor = TensorDictSequential(features, make_actor(Bounded(-1, 1, shape=(1,)), 8, 16))
+    seen = []
+
+    def record(module, args, out):
+        seen.append(out.select("pixels", "action").clone())
+
+    actor.register_forward_hook(record)
+    evaluate(actor, mode_env_factory(ENV_CFG), ["train"], episodes=1, seed=42, max_steps=6)
+    rows = torch.stack(seen)
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        mean = actor(TensorDict(pixels=rows["pixels"], batch_size=rows.shape))["action"]
+    with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+        sampled = actor(TensorDict(pixels=rows["pixels"], batch_size=rows.shape))["action"]
+    assert not torch.allclose(sampled, mean)  # a policy where the two differ
+    torch.testing.assert_close(rows["action"], mean)

@@ -1,0 +1,67 @@
+"""Every preset of the README's table builds the mask, augmentations and consistency term the table names.
+
+The expectations are written here, from the README's preset table, not read from the presets: a preset wired to
+another mask, augmentation or term fails (made as a bug in a copy: ``svea.yaml`` with ``augment: fbda`` and
+``consistency: paqc``; this test failed on both).
+"""
+
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from torchrl_pqda.factories import make_mask_factory, make_sampling_transforms
+
+ROOT = Path(__file__).resolve().parents[1]
+NEXT = "('next', 'pixels')"
+SHIFT = ("RandomShift", ["pixels"], ["pixels"])
+SHIFT_MASK = ("RandomShift", ["pixels", "mask"], ["pixels", "mask"])
+SHIFT_NEXT = ("RandomShift", [NEXT], [NEXT])
+GMM = "GMMMaskTransform:colour_change"
+FBDA = ("FBDATransform", ["pixels", "mask"], ["pixels_aug"])
+OVERLAY = ("RandomOverlay", ["pixels"], ["pixels_aug"])
+OVERLAY_SIDE = ("RandomOverlay", ["pixels"], ["pixels_overlay"])  # SGQN's and SMG's overlay, beside their views
+
+#: preset -> (mask at collection, sampling transforms in order, consistency term, method composed in)
+TABLE = {
+    "pqda": (GMM, [SHIFT_MASK, SHIFT_NEXT, FBDA], "paqc", "none"),
+    "sac": (None, [], "none", "none"),
+    "drq": (None, [SHIFT, SHIFT_NEXT], "none", "none"),
+    "svea": (None, [SHIFT, SHIFT_NEXT, OVERLAY], "svea", "none"),
+    "sac_paqc": (None, [("RandomShift", ["pixels"], ["pixels_aug"]), SHIFT, SHIFT_NEXT], "paqc", "none"),
+    "pqda_q_orig": (GMM, [SHIFT_MASK, SHIFT_NEXT, FBDA], "q_orig", "none"),
+    "pqda_gt_mask": ("GTMaskTransform:", [SHIFT_MASK, SHIFT_NEXT, FBDA], "paqc", "none"),
+    "pqda_bg_only": (GMM, [SHIFT_MASK, SHIFT_NEXT, ("BackgroundReplace", ["pixels", "mask"], ["pixels_aug"])],
+                     "paqc", "none"),
+    "pqda_overlay": (None, [SHIFT, SHIFT_NEXT, OVERLAY], "paqc", "none"),
+    "srm": (None, [SHIFT, SHIFT_NEXT, ("SpectrumRandomMask", ["pixels"], ["pixels"])], "none", "none"),
+    "soda": (None, [("RandomShift", ["pixels"], ["pixels_shifted"]), SHIFT, SHIFT_NEXT,
+                    ("RandomOverlay", ["pixels_shifted"], ["pixels_aug"])], "none", "soda"),
+    "sgqn": (None, [SHIFT, SHIFT_NEXT, OVERLAY_SIDE], "q_orig", "sgqn"),
+    "sgqn_paqc": (None, [SHIFT, SHIFT_NEXT, OVERLAY_SIDE], "paqc", "sgqn"),
+    "sgqn_gmm": (GMM, [SHIFT_MASK, SHIFT_NEXT, OVERLAY_SIDE], "q_orig", "sgqn"),
+    "smg": (None, [SHIFT, SHIFT_NEXT, OVERLAY_SIDE], "q_orig", "smg"),
+    "smg_paqc": (None, [SHIFT, SHIFT_NEXT, OVERLAY_SIDE], "paqc", "smg"),
+    "smg_gmm": (GMM, [SHIFT_MASK, SHIFT_NEXT, OVERLAY_SIDE], "q_orig", "smg"),
+}
+
+
+def test_the_table_covers_every_preset_and_the_readme_lists_each():
+    presets = {p.stem for p in (ROOT / "configs" / "algo").glob("*.yaml")}
+    assert set(TABLE) <= presets
+    readme = (ROOT / "README.md").read_text()
+    assert all(f"| `{p}`" in readme for p in TABLE)
+
+
+@pytest.mark.parametrize("preset", sorted(TABLE))
+def test_preset_builds_what_the_table_says(preset):
+    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+        cfg = compose("config", overrides=["budget=smoke", f"algo={preset}", "augment.pool_size=8"])
+    mask, transforms, consistency, method = TABLE[preset]
+    factory = make_mask_factory(cfg)
+    built = None if factory is None else f"{type(factory()).__name__}:{getattr(factory(), 'method', '')}"
+    assert built == mask
+    got = [(type(t).__name__, [str(k) for k in t.in_keys], [str(k) for k in t.out_keys])
+           for t in make_sampling_transforms(cfg)]
+    assert got == [(name, list(i), list(o)) for name, i, o in transforms]
+    assert (cfg.agent.consistency, cfg.method.kind) == (consistency, method)
