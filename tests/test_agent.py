@@ -212,3 +212,27 @@ def test_a_torchrl_loss_module_composes_as_it_is():
     assert not (soda.target_encoder_network_params == target0).all()  # stepped, then soft-updated
     with pytest.raises(ValueError, match="tau"):
         AuxiliaryLoss(torch.nn.Linear(1, 1), tau=0.1)
+
+
+@torch.no_grad()
+def test_paqc_action_reads_the_augmented_views_own_projection():
+    """With ``actor_projection="own"``, ``a' = mu(Aug(s))`` is the actor on its own projection of the augmented
+    frames' conv trunk, not on the critic's augmented features. Fails when the augmented actor input is not
+    wired (made as a bug in a copy: ``actor_observation_aug=None`` in ``PixelSAC``, so ``a'`` read the critic's
+    features; this test failed)."""
+    from tensordict.nn import set_interaction_type
+    from torchrl.envs.utils import ExplorationType
+
+    agent = small_agent(consistency="paqc", actor_projection="own",
+                        views={"pixels": "feature", "pixels_aug": "feature_aug"})
+    batch = agent.encode(fake_batch(aug=True))
+    calls = []
+    mean = agent.loss.policy_mean
+    agent.loss.policy_mean = lambda td, key: calls.append((key, td.get(key))) or mean(td, key)
+    agent.loss(batch)
+    aug_key, aug_input = next((k, v) for k, v in calls if "feature_aug" in str(k))
+    trunk = agent.encoder.module.conv_features(batch["pixels_aug"])
+    torch.testing.assert_close(aug_input.float(), trunk.float())  # the trunk of the augmented frames
+    with set_interaction_type(ExplorationType.DETERMINISTIC):
+        expected = agent.policy(TensorDict(pixels=batch["pixels_aug"], batch_size=batch.shape))["action"]
+    torch.testing.assert_close(mean(batch, aug_key), expected)  # what the collection policy would act

@@ -504,3 +504,19 @@ def test_gmm_mask_in_make_env_parallel_workers():
         assert env.observation_spec["mask"].shape == (2, 3, 84, 84)
     finally:
         env.close()
+
+
+def test_default_mask_overlaps_mujocos_segmentation_on_real_frames():
+    """The recipe's default mask (``GMMMaskTransform()``: colour_change) on rendered cartpole frames, random
+    actions, against MuJoCo's segmentation: IoU above 0.6 over the last frames (the mask bench reads about 0.9
+    on this task, results/masks/). Fails on a mask that does not follow the agent (made as a bug in a copy: the
+    mask of the first step kept for every frame; this test failed at IoU 0.005)."""
+    from torchrl_pqda.mask_quality import REFERENCE_KEY, mask_iou, with_reference_mask
+
+    env = with_reference_mask(make_env("cartpole-swingup", seed=3, render_quality="fast", frame_stack=1,
+                                       mask=GMMMaskTransform()))
+    torch.manual_seed(0)
+    td = env.rollout(40)
+    mask, truth = td["next", "mask"][20:, -1], td["next", REFERENCE_KEY][20:, -1]
+    assert truth.float().mean() > 0.005  # the agent is in view
+    assert float(mask_iou(mask, truth).mean()) > 0.6

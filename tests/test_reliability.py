@@ -457,3 +457,29 @@ def test_recipe_stops_on_nan_actions_keeping_the_last_good_checkpoint(tmp_path, 
     stored = torch.load(run_dir / "checkpoint.pt", weights_only=False)
     assert stored["counters"]["updates"] == 0  # the checkpoint at 48 frames, before the update that diverged
     assert all(torch.isfinite(v).all() for v in stored["agent"]["modules"].values() if v.is_floating_point())
+
+
+def test_resume_restores_the_buffer_row_by_row(tmp_path):
+    """The recipe's buffer (pqda: frames, GMM masks, actions), saved with a run and loaded into a fresh one, holds
+    the same rows: every stacked frame, mask and action. Fails when resume loads no buffer or another one (made
+    as a bug in a copy: ``load_run`` skipping the buffer; this test failed on the length)."""
+    from torchrl.modules import RandomPolicy
+
+    from torchrl_pqda.data.replay import select_stored
+    from torchrl_pqda.factories import make_buffer, make_collector, make_train_env
+
+    cfg = config("algo=pqda", "env.image_size=32", "task.action_repeat=100", "budget.frames=4800",
+                 "buffer.prefetch=0", "augment.pool_size=8")
+    env = make_train_env(cfg)
+    buffer = make_buffer(cfg, scratch_dir=str(tmp_path / "a"))
+    for batch in make_collector(cfg, RandomPolicy(env.action_spec), total_frames=15, env=env):
+        buffer.extend(select_stored(batch))
+    agent = small_agent()
+    save_run(tmp_path / "run", agent, {"env": {"image_size": 84}}, {"frames": 15}, buffer)
+    fresh = make_buffer(cfg, scratch_dir=str(tmp_path / "b"))
+    load_run(tmp_path / "run", small_agent(1), fresh)
+    assert len(fresh) == len(buffer) == 17  # 15 steps of 10-step episodes: two episode starts
+    rows, back = buffer.storage.get(torch.arange(len(buffer))), fresh.storage.get(torch.arange(len(fresh)))
+    for key in ("pixels", "mask", "action", ("next", "pixels"), ("next", "mask"), ("next", "reward")):
+        assert torch.equal(back[key], rows[key]), key
+    assert rows["mask"].float().mean() > 0  # real masks were compared
