@@ -13,6 +13,7 @@ A sweep runs it once per job through hydra's launchers: ``python recipes/pqda_sa
 from __future__ import annotations
 
 import functools
+import sys
 import time
 from pathlib import Path
 
@@ -38,6 +39,7 @@ from torchrl_pqda.factories import (
 from torchrl_pqda.keys import TRAJ_ID
 from torchrl_pqda.mask_quality import MaskMonitor
 from torchrl_pqda.probe import make_probe
+from torchrl_pqda.run_dir import PREEMPTED_EXIT, Preemption, hold_run_dir, restart_unsaved_run
 from torchrl_pqda.run_logs import truncate_csv_logs
 from torchrl_pqda.sweep import claim_run_dir, current_job, threads_per_job
 from torchrl_pqda.training import make_logger, metrics_mean, record_video
@@ -63,6 +65,12 @@ def evaluate_agent(cfg, agent, make_eval_env, logger, frames: int, run_dir: Path
 @hydra.main(config_path="../configs", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     validate_config(cfg)  # every field, before anything is built
+    hold_run_dir(cfg.run_dir)  # one process per run_dir, claimed before anything is written
+    restarted = restart_unsaved_run(cfg.run_dir)  # a run stopped before its first checkpoint starts again
+    if restarted:
+        print(f"run_dir {cfg.run_dir} held a run stopped before its first checkpoint: starting it again from "
+              f"frame 0 (replaced {', '.join(restarted)})")
+        cfg.resume = False
     check_run_dir(cfg.run_dir, cfg.resume)  # a new run never appends to another's logs
     job = current_job()  # None unless a hydra launcher runs this as a job of a sweep (-m)
     if job:
@@ -120,42 +128,51 @@ def main(cfg: DictConfig) -> None:
     bar = tqdm(total=total, initial=counters["frames"], unit="frame", desc=cfg.algo.name)
     history, t0, start_frames, updates_due = [], time.time(), counters["frames"], 0.0
     next_ckpt = (counters["frames"] // cfg.checkpoint.every_frames + 1) * cfg.checkpoint.every_frames
-    for batch in collector:
-        batch[TRAJ_ID] += first_traj
-        counters["trajectories"] = int(batch[TRAJ_ID].max()) + 1
-        batches.extend(select_stored(batch).cpu())
-        masks.collected(batch)
-        counters["frames"] += batch.numel() * repeat
-        for ep_return in batch["next", "episode_reward"][batch["next", "done"]].tolist():
-            logger.log_scalar("train/episode_return", ep_return, step=counters["frames"])
-        if counters["frames"] >= cfg.collect.seed_frames:
-            if counters["updates"] == 0:  # the seed phase is over: DMC-GB runs a burst of updates at once
-                updates_due += cfg.collect.burst_updates
-            updates_due += cfg.collect.utd * batch.numel()
-            while updates_due >= 1:
-                history.append(agent.update(batches.sample().to(device)))
-                counters["updates"] += 1
-                check_update(history[-1], counters["updates"], cfg.checks.max_abs_loss)  # NaN or diverged: stop
-                updates_due -= 1
-                if counters["updates"] % cfg.logger.log_every == 0:
-                    for k, v in metrics_mean(history).items():
-                        logger.log_scalar(f"train/{k}", v, step=counters["frames"])
-                    history = []
-        collector.update_policy_weights_()
-        if counters["frames"] >= next_ckpt or counters["frames"] >= total:
-            check_policy(policy, batch["next"])  # no checkpoint of weights whose actions overflow
-            save_run(run_dir, agent, plain_cfg, counters, buffer if cfg.checkpoint.save_buffer else None,
-                     prefetcher=batches)
-            next_ckpt += cfg.checkpoint.every_frames
-        evaluate_if_due()
-        bar.update(batch.numel() * repeat)
-        bar.set_postfix(fps=f"{(counters['frames'] - start_frames) / (time.time() - t0):.0f}",
-                        eval=f"{counters['last_eval']:.1f}", updates=counters["updates"])
+    checkpoint = functools.partial(save_run, run_dir, agent, plain_cfg, counters,
+                                   buffer if cfg.checkpoint.save_buffer else None, prefetcher=batches)
+    with Preemption() as stop:  # SIGTERM, SIGUSR1/2, SIGINT: checkpoint at the next step, then exit
+        for batch in collector:
+            batch[TRAJ_ID] += first_traj
+            counters["trajectories"] = int(batch[TRAJ_ID].max()) + 1
+            batches.extend(select_stored(batch).cpu())
+            masks.collected(batch)
+            counters["frames"] += batch.numel() * repeat
+            for ep_return in batch["next", "episode_reward"][batch["next", "done"]].tolist():
+                logger.log_scalar("train/episode_return", ep_return, step=counters["frames"])
+            if counters["frames"] >= cfg.collect.seed_frames:
+                if counters["updates"] == 0:  # the seed phase is over: DMC-GB runs a burst of updates at once
+                    updates_due += cfg.collect.burst_updates
+                updates_due += cfg.collect.utd * batch.numel()
+                while updates_due >= 1:
+                    history.append(agent.update(batches.sample().to(device)))
+                    counters["updates"] += 1
+                    check_update(history[-1], counters["updates"], cfg.checks.max_abs_loss)  # NaN, diverged: stop
+                    updates_due -= 1
+                    if counters["updates"] % cfg.logger.log_every == 0:
+                        for k, v in metrics_mean(history).items():
+                            logger.log_scalar(f"train/{k}", v, step=counters["frames"])
+                        history = []
+            collector.update_policy_weights_()
+            if counters["frames"] >= next_ckpt or counters["frames"] >= total:
+                check_policy(policy, batch["next"])  # no checkpoint of weights whose actions overflow
+                checkpoint()
+                next_ckpt += cfg.checkpoint.every_frames
+            evaluate_if_due()
+            bar.update(batch.numel() * repeat)
+            bar.set_postfix(fps=f"{(counters['frames'] - start_frames) / (time.time() - t0):.0f}",
+                            eval=f"{counters['last_eval']:.1f}", updates=counters["updates"])
+            if stop.requested:  # a safe point: the step is stored, its updates done
+                checkpoint()
+                break
     bar.close()
     batches.close()
     if steps_left:
         collector.shutdown()
     logger.close()  # finishes a wandb run: the next job of a sweep may start in this process
+    if stop.requested:
+        print(f"{stop.requested}: stopped at {counters['frames']} frames with a checkpoint in {run_dir}; "
+              f"resume=true continues it (exit {PREEMPTED_EXIT})")
+        sys.exit(PREEMPTED_EXIT)
     print(f"done: {counters['frames']} frames, {counters['updates']} updates, "
           f"last eval return {counters['last_eval']:.1f}; run dir {run_dir}")
 

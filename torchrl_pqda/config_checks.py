@@ -23,6 +23,8 @@ from typing import Any, get_args
 
 from omegaconf import DictConfig, OmegaConf
 
+from torchrl_pqda.run_dir import LOCK
+
 __all__ = ["SAFE_ON_RESUME", "ConfigError", "check_resume", "check_run_dir", "preflight", "validate_config"]
 
 log = logging.getLogger(__name__)
@@ -231,7 +233,8 @@ def check_run_dir(run_dir: str | os.PathLike, resume: bool) -> None:
         if not (run_dir / "checkpoint.pt").is_file():
             raise ConfigError(f"resume=true but run_dir={str(run_dir)!r} has no checkpoint.pt to resume from.")
         return
-    held = sorted(p.name for p in run_dir.iterdir() if p.name not in ("hydra", ".hydra")) if run_dir.is_dir() else []
+    ignored = ("hydra", ".hydra", LOCK)  # hydra's log of this start, this process's claim
+    held = sorted(p.name for p in run_dir.iterdir() if p.name not in ignored) if run_dir.is_dir() else []
     if held:
         raise ConfigError(
             f"run_dir={str(run_dir)!r} already holds a run ({', '.join(held[:5])}): resume=true continues it; "

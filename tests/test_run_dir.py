@@ -1,0 +1,87 @@
+"""One run per run_dir, a run stopped before its first checkpoint starts again, a signal saves and exits."""
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from torchrl_pqda.run_dir import LOCK, PREEMPTED_EXIT, hold_run_dir, restart_unsaved_run
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_a_live_process_holds_its_run_dir_and_a_dead_ones_lock_is_taken_over(tmp_path):
+    other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        (tmp_path / LOCK).write_text(json.dumps({"pid": other.pid, "host": socket.gethostname()}))
+        with pytest.raises(FileExistsError, match=f"in use by process {other.pid}"):
+            hold_run_dir(tmp_path)
+    finally:
+        other.kill()
+        other.wait()
+    path = hold_run_dir(tmp_path)  # its process is gone: the stale lock is replaced
+    assert json.loads(path.read_text())["pid"] == os.getpid()
+
+
+def test_only_a_run_that_never_checkpointed_is_cleared(tmp_path):
+    stopped = tmp_path / "stopped"
+    (stopped / "scalars" / "train").mkdir(parents=True)
+    (stopped / "config.yaml").write_text("seed: 0\n")
+    (stopped / "hydra").mkdir()
+    assert restart_unsaved_run(stopped) == ["config.yaml", "scalars"]
+    assert sorted(p.name for p in stopped.iterdir()) == ["hydra"]
+    saved = tmp_path / "saved"  # a checkpoint: resume=true continues it, nothing is removed
+    saved.mkdir()
+    (saved / "config.yaml").write_text("seed: 0\n")
+    (saved / "checkpoint.pt").write_bytes(b"")
+    assert restart_unsaved_run(saved) == [] and (saved / "config.yaml").exists()
+    mine = tmp_path / "mine"  # a folder with a file the recipe never writes is left alone
+    mine.mkdir()
+    (mine / "config.yaml").write_text("seed: 0\n")
+    (mine / "notes.txt").write_text("mine")
+    assert restart_unsaved_run(mine) == [] and (mine / "notes.txt").exists()
+
+
+def _recipe(run_dir, *overrides, **kw):
+    env = {**os.environ, "MUJOCO_GL": "egl", "RL_WARNINGS": "False"}
+    cmd = [sys.executable, str(ROOT / "recipes" / "pqda_sac.py"), "budget=smoke", "algo=sac", f"run_dir={run_dir}",
+           "augment.pool_size=8", "eval.probe_steps=0", *overrides]
+    return subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, **kw)
+
+
+def test_a_run_stopped_before_its_first_checkpoint_resumes_from_nothing(tmp_path):
+    run_dir = tmp_path / "run"
+    (run_dir / "scalars" / "train").mkdir(parents=True)  # what a Ctrl-C before the first checkpoint leaves
+    (run_dir / "config.yaml").write_text("seed: 0\n")
+    out, err = _recipe(run_dir, "resume=true").communicate(timeout=300)
+    assert "stopped before its first checkpoint: starting it again from frame 0" in out.decode(), err.decode()[-2000:]
+    assert "done: 96 frames" in out.decode()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_saves_a_checkpoint_prints_one_line_and_exits_to_be_resumed(tmp_path, sig):
+    """What SLURM (SIGTERM) and Ctrl-C (SIGINT) did before: exit 143 / a traceback, nothing saved, the scratch
+    folder left behind."""
+    run_dir = tmp_path / "run"
+    proc = _recipe(run_dir, "budget.frames=40000", "checkpoint.every_frames=40000", "eval.every_frames=40000")
+    seen, t0 = b"", time.time()
+    while b"frame" not in seen and time.time() - t0 < 120:  # the progress bar: the loop has started
+        seen += os.read(proc.stderr.fileno(), 4096)
+    time.sleep(1.0)
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == PREEMPTED_EXIT, err.decode()[-2000:]
+    lines = [line for line in out.decode().splitlines() if signal.Signals(sig).name in line]
+    assert len(lines) == 1 and "resume=true continues it" in lines[0]
+    assert b"Traceback" not in err
+    frames = torch.load(run_dir / "checkpoint.pt", weights_only=False)["counters"]["frames"]
+    assert 0 < frames < 40000
+    assert not (run_dir / "buffer_scratch").exists()  # cleaned as at a normal exit
+    assert not (run_dir / LOCK).exists()
