@@ -20,7 +20,8 @@ VIDEO_HARD_DIR ?=
 COLOR_DIR ?=
 EPISODES ?= 100
 MODES ?= train,dmcgb,cvdmc
-EVAL_OUT ?= results/eval
+# evaluations go per sweep (SWEEP below) and outside results/: evaluations of unrelated runs never mix
+EVAL_OUT ?= runs/eval/$(SWEEP)
 # make data: where DMC-GB's clips and colour sets go, and where from (any base URL with its layout; file:// too)
 DATA_DIR ?= data/dmcgb
 DATA_SOURCE ?= https://raw.githubusercontent.com/nicklashansen/dmcontrol-generalization-benchmark/main/src/env/data

@@ -59,7 +59,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     p.add_argument("--device", default="cpu")
     p.add_argument("--precision", default=None, choices=["fp32", "bf16", "auto"],
                    help="encoder precision (default: the checkpoint's, resolved on this machine)")
-    p.add_argument("--out", default="results/eval")
+    p.add_argument("--out", default="runs/eval")
     args = p.parse_args(argv)
     command = "python recipes/eval_cvdmc.py " + " ".join(sys.argv[1:] if argv is None else argv)
 

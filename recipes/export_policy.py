@@ -31,6 +31,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     p.add_argument("--finished-only", action="store_true",
                    help="skip runs whose checkpoint has fewer frames than their budget (collect.frames)")
     p.add_argument("--skip-current", action="store_true", help="skip a policy file newer than its checkpoint")
+    p.add_argument("--force", action="store_true", help="replace an existing policy file (refused otherwise)")
     p.add_argument("--commit", default=None,
                    help="the commit that trained the run(s) (default: the checkpoint's, else the run dir's git HEAD)")
     args = p.parse_args(argv)
@@ -50,6 +51,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
         if args.skip_current and out.is_file() and out.stat().st_mtime > ckpt_path.stat().st_mtime:
             print(f"{ckpt_path}: {out} is newer, skipped")
             continue
+        if out.exists() and not args.force:  # published policies are never replaced by accident
+            p.error(f"{out} exists (from {ckpt_path}): pass --force to replace it and its manifest entry, or --out "
+                    "another file")
         manifest = export_policy(ckpt_path, out, dtype=args.dtype, max_bytes=int(args.max_mb * 2**20),
                                  commit=args.commit) | {"command": command}
         update_manifest(out.parent / "manifest.json", manifest)

@@ -135,3 +135,17 @@ def test_cli_skips_unfinished_runs_and_current_files(tmp_path, capsys):
     assert [m["seed"] for m in export(args)] == [0]
     assert "2000 of 4000 frames, not finished: skipped" in capsys.readouterr().out
     assert export([*args, "--skip-current"]) == [] and "is newer, skipped" in capsys.readouterr().out
+
+
+def test_cli_never_replaces_a_policy_file_without_force(tmp_path, capsys):
+    """The README's export line once replaced the published 100k-frame policy with a smoke run's."""
+    export = runpy.run_path(str(ROOT / "recipes" / "export_policy.py"))["main"]
+    (tmp_path / "run0").mkdir()
+    _checkpoint(tmp_path / "run0" / "checkpoint.pt", seed=0)
+    out = tmp_path / "published.pt"
+    export([str(tmp_path / "run0"), "--out", str(out)])
+    before = out.read_bytes()
+    with pytest.raises(SystemExit):
+        export([str(tmp_path / "run0"), "--out", str(out)])
+    assert "exists" in capsys.readouterr().err and out.read_bytes() == before
+    assert export([str(tmp_path / "run0"), "--out", str(out), "--force"])[0]["seed"] == 0

@@ -1,13 +1,22 @@
-"""The README's Python example runs as written (it is the first thing a TorchRL user copies)."""
+"""The README's Python example runs as written, pasted into a file and run as a script (it is the first thing a
+TorchRL user copies; its parallel env needs the ``__main__`` guard, which ``exec`` inside pytest never showed)."""
 
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
-def test_readme_python_blocks_run():
+def test_readme_python_blocks_run_as_scripts(tmp_path):
     blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.DOTALL)
     assert blocks, "the README lost its Python example"
-    for block in blocks:
-        exec(compile(block, str(README), "exec"), {})  # noqa: S102 - running the README is the test
+    for i, block in enumerate(blocks):
+        script = tmp_path / f"example{i}.py"
+        script.write_text(block)
+        env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}  # the package sets it, as for a user
+        proc = subprocess.run([sys.executable, str(script)], cwd=tmp_path, env=env, capture_output=True, text=True,
+                              timeout=300, check=False)
+        assert proc.returncode == 0, f"README block {i}:\n{proc.stderr[-3000:]}"

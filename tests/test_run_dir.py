@@ -85,3 +85,19 @@ def test_a_signal_saves_a_checkpoint_prints_one_line_and_exits_to_be_resumed(tmp
     assert 0 < frames < 40000
     assert not (run_dir / "buffer_scratch").exists()  # cleaned as at a normal exit
     assert not (run_dir / LOCK).exists()
+
+
+def test_a_missing_logger_extra_is_refused_before_the_run_folder_is_written(tmp_path, monkeypatch):
+    import importlib.util
+
+    from hydra import compose, initialize_config_dir
+
+    from torchrl_pqda.config_checks import ConfigError, validate_config
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "wandb" else real(name, *a))
+    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+        cfg = compose("config", overrides=["budget=smoke", "logger.backend=wandb", f"run_dir={tmp_path / 'run'}"])
+    with pytest.raises(ConfigError, match=r"pip install 'torchrl-pqda\[wandb\]'"):
+        validate_config(cfg)
+    assert not (tmp_path / "run").exists()

@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import logging
 import math
 import os
@@ -200,7 +201,10 @@ def validate_config(cfg: Any) -> None:
         if mode not in valid:
             raise ConfigError(f"eval.modes[{i}]={mode!r} is not a mode of {task}; valid modes: {valid}.")
     f.integer("checkpoint.every_frames", 1)
-    f.choice("logger.backend", ("csv", "tensorboard", "wandb"))
+    backend = f.choice("logger.backend", ("csv", "tensorboard", "wandb"))
+    if backend != "csv" and importlib.util.find_spec(backend) is None:  # before the run folder is written
+        raise ConfigError(f"logger.backend={backend!r} needs the {backend} package, which is not installed: "
+                          f"pip install 'torchrl-pqda[{backend}]' (or pip install {backend}), or logger.backend=csv.")
     f.integer("logger.log_every", 1)
     f.number("checks.max_abs_loss", 0.0, low_open=True, optional=True)
 

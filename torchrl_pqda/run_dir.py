@@ -22,7 +22,6 @@ import signal
 import socket
 import time
 from pathlib import Path
-from typing import Self
 
 __all__ = ["PREEMPTED_EXIT", "RUN_OUTPUTS", "Preemption", "hold_run_dir", "restart_unsaved_run"]
 
@@ -137,7 +136,7 @@ class Preemption:
         if self._count >= 3:
             raise KeyboardInterrupt(f"{self.requested} received three times: stopping without a checkpoint")
 
-    def __enter__(self) -> Self:
+    def __enter__(self) -> Preemption:  # noqa: PYI034 - typing.Self needs Python 3.11
         for name in self.SIGNALS:
             sig = getattr(signal, name, None)
             if sig is not None:
