@@ -483,3 +483,25 @@ def test_resume_restores_the_buffer_row_by_row(tmp_path):
     for key in ("pixels", "mask", "action", ("next", "pixels"), ("next", "mask"), ("next", "reward")):
         assert torch.equal(back[key], rows[key]), key
     assert rows["mask"].float().mean() > 0  # real masks were compared
+
+
+@pytest.mark.parametrize("damage", ["truncate", "zero_block", "delete"])
+def test_a_damaged_buffer_file_is_refused_at_resume_naming_it(tmp_path, damage):
+    """Before: a truncated pixels.memmap trained on with zeros and no warning; a deleted memmap loaded, then
+    failed at the first sample with an AttributeError."""
+    from torchrl_pqda.data.integrity import BufferDamaged
+
+    agent, buffer = small_agent(), make_replay_buffer(16, 2)
+    buffer.extend(transitions(0, 6))
+    save_run(tmp_path, agent, {"env": {"image_size": 84}}, {"frames": 6}, buffer)
+    target = next(p for p in (tmp_path / "buffer-000001").rglob("*.memmap") if "pixels" in p.name)
+    data = target.read_bytes()
+    if damage == "truncate":
+        target.write_bytes(data[: len(data) // 3])
+    elif damage == "zero_block":
+        start = next(i for i, byte in enumerate(data) if byte)  # a block that held frames
+        target.write_bytes(data[:start] + bytes(256) + data[start + 256:])
+    else:
+        target.unlink()
+    with pytest.raises(BufferDamaged, match=target.name):
+        load_run(tmp_path, small_agent(1), make_replay_buffer(16, 2))

@@ -30,6 +30,7 @@ from torchrl.data import Bounded
 
 from torchrl_pqda.agents.pixel_sac import LEGACY_CONFIG, PixelSAC, SACConfig
 from torchrl_pqda.code_version import code_version
+from torchrl_pqda.data.integrity import file_digests, verify_files
 from torchrl_pqda.data.prefetch import sampling_generators
 from torchrl_pqda.precision import Precision
 from torchrl_pqda.run_logs import EVALUATED
@@ -270,7 +271,8 @@ def save_run(run_dir: Path, agent: PixelSAC, cfg: dict, counters: dict, replay_b
         tmp_folder = folder.with_name(f"{folder.name}.tmp")
         shutil.rmtree(tmp_folder, ignore_errors=True)
         replay_buffer.dumps(tmp_folder)  # every buffer goes through its own dumps/loads pair
-        (tmp_folder / GENERATION_FILE).write_text(json.dumps({"generation": generation}))
+        stamp = {"generation": generation, "files": file_digests(tmp_folder)}  # checked before a resume loads it
+        (tmp_folder / GENERATION_FILE).write_text(json.dumps(stamp))
         tmp_folder.rename(folder)
         buffer_name = folder.name
     path = run_dir / CHECKPOINT
@@ -328,13 +330,15 @@ def load_run(run_dir: Path, agent: PixelSAC, replay_buffer=None, *, cfg: dict | 
     if replay_buffer is not None and buffer_name is not None:
         folder = run_dir / buffer_name
         stamp = folder / GENERATION_FILE
-        stored = json.loads(stamp.read_text())["generation"] if stamp.is_file() else None
+        record = json.loads(stamp.read_text()) if stamp.is_file() else {}
+        stored = record.get("generation")
         if not folder.is_dir() or ("generation" in ckpt and stored != ckpt["generation"]):
             raise FileNotFoundError(
                 f"{str(path)!r} is generation {ckpt.get('generation')} and names the buffer folder "
                 f"{str(folder)!r}, which is {'missing' if not folder.is_dir() else f'of generation {stored}'}; "
                 "the run cannot resume exactly (restore the folder, or start a new run)."
             )
+        verify_files(folder, record.get("files", {}))  # buffers saved before digests existed record none
     _remove_buffers_except(run_dir, keep=buffer_name)  # leftovers of a save killed before its checkpoint
     if replay_buffer is not None and buffer_name is not None:
         replay_buffer.loads(run_dir / buffer_name)  # any capacity: a resumed run may have a larger budget
