@@ -93,7 +93,8 @@ def main(cfg: DictConfig) -> None:
     dtype = agent.encoder.module.compute_dtype(device)
     print(f"precision={cfg.precision}: the encoder computes in {dtype} on {device}")
     buffer = make_buffer(cfg)
-    preflight(cfg, env, buffer, make_eval_env)  # eval envs and augmentations load before the first step
+    ckpt_bytes = 3 * sum(t.numel() * t.element_size() for t in agent.state_dict().values())  # weights + Adam's
+    preflight(cfg, env, buffer, make_eval_env, ckpt_bytes)  # eval envs, augmentations, disk: before the first step
     batches = make_prefetcher(cfg, buffer)  # same seed, same batches, prefetched or not
     # evaluated: frames of the last finished evaluation (the checkpoint of a frame is saved before its eval)
     counters = {"frames": 0, "updates": 0, "evaluated": 0, "last_eval": float("nan")}

@@ -3,6 +3,7 @@ bad settings fail at start, NaN stops loudly, bad files are named. One section p
 
 import importlib.util
 import logging
+import os
 import re
 import time
 from pathlib import Path
@@ -505,3 +506,54 @@ def test_a_damaged_buffer_file_is_refused_at_resume_naming_it(tmp_path, damage):
         target.unlink()
     with pytest.raises(BufferDamaged, match=target.name):
         load_run(tmp_path, small_agent(1), make_replay_buffer(16, 2))
+
+
+# ---------------------------------------------------------------------------------------------------- disk
+def test_preflight_refuses_a_run_the_disk_cannot_hold_with_the_numbers(tmp_path, monkeypatch):
+    """Before: budget=paper with buffer.scratch_dir on a 10 MB filesystem took a 14 GB sparse memmap and died of
+    SIGBUS after 2928 frames."""
+    import shutil
+
+    from torchrl_pqda.factories import make_buffer
+
+    cfg = config("budget=paper", f"run_dir={tmp_path / 'run'}", "augment.pool_size=4")
+    buffer = make_buffer(cfg, scratch_dir=str(tmp_path / "scratch"))
+    usage = shutil.disk_usage(tmp_path)
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: usage._replace(free=10 * 2**20))
+    with pytest.raises(OSError, match=r"needs (3[6-9]|4\d)\.\d\d GB at its peak .*0\.01 GB are free"):
+        preflight(cfg, FakeEnv(), buffer, lambda mode, seed: None)  # 13 GB of rows, scratch + two generations
+
+
+def test_a_full_disk_is_an_oserror_naming_the_file_not_a_sigbus(tmp_path, monkeypatch):
+    import errno
+
+    def full(fd, offset, size):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "posix_fallocate", full)
+    buffer = make_replay_buffer(16, 2, scratch_dir=str(tmp_path / "scratch"))
+    with pytest.raises(OSError, match=r"no room for .* of the replay buffer at .*scratch.*No space left"):
+        buffer.extend(transitions(0, 4))
+
+
+def test_a_failed_save_names_the_path_and_leaves_the_previous_pair_whole(tmp_path, monkeypatch):
+    agent, buffer = small_agent(), make_replay_buffer(16, 2)
+    buffer.extend(transitions(0, 4))
+    save_run(tmp_path, agent, {"env": {"image_size": 84}}, {"frames": 4}, buffer)
+    buffer.extend(transitions(4, 3))
+    import torchrl_pqda.data.frame_stack_buffer as fsb
+
+    def no_room(needs, what=""):
+        raise OSError("not enough disk for this run at the test's folder")
+
+    with monkeypatch.context() as mp:
+        mp.setattr(fsb, "check_disk_space", no_room)
+        with pytest.raises(OSError, match=r"saving the replay buffer to .*buffer-000002\.tmp.* failed: not enough"):
+            save_run(tmp_path, agent, {"env": {"image_size": 84}}, {"frames": 7}, buffer)
+    with monkeypatch.context() as mp:
+        mp.setattr(ckpt_module.torch, "save", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("basic_ios::clear")))
+        with pytest.raises(OSError, match=r"writing the checkpoint .*checkpoint\.pt\.tmp.* MB free there"):
+            save_run(tmp_path, agent, {"env": {"image_size": 84}}, {"frames": 7}, buffer)
+    assert not list(tmp_path.glob("*.tmp"))  # no partial files beside the previous pair
+    fresh = make_replay_buffer(16, 2)
+    assert load_run(tmp_path, small_agent(1), fresh)["frames"] == 4 and stored_rows(fresh) == [0, 1, 2, 3, 4]

@@ -270,9 +270,13 @@ def save_run(run_dir: Path, agent: PixelSAC, cfg: dict, counters: dict, replay_b
         folder = run_dir / f"{BUFFER_PREFIX}{generation:06d}"
         tmp_folder = folder.with_name(f"{folder.name}.tmp")
         shutil.rmtree(tmp_folder, ignore_errors=True)
-        replay_buffer.dumps(tmp_folder)  # every buffer goes through its own dumps/loads pair
-        stamp = {"generation": generation, "files": file_digests(tmp_folder)}  # checked before a resume loads it
-        (tmp_folder / GENERATION_FILE).write_text(json.dumps(stamp))
+        try:
+            replay_buffer.dumps(tmp_folder)  # every buffer goes through its own dumps/loads pair
+            stamp = {"generation": generation, "files": file_digests(tmp_folder)}  # checked before a resume loads
+            (tmp_folder / GENERATION_FILE).write_text(json.dumps(stamp))
+        except OSError as err:  # no partial folder beside the previous pair, which stays whole
+            shutil.rmtree(tmp_folder, ignore_errors=True)
+            raise OSError(err.errno, f"saving the replay buffer to {str(tmp_folder)!r} failed: {err}") from err
         tmp_folder.rename(folder)
         buffer_name = folder.name
     path = run_dir / CHECKPOINT
@@ -282,7 +286,12 @@ def save_run(run_dir: Path, agent: PixelSAC, cfg: dict, counters: dict, replay_b
              "code": code_version(),  # the commit (and whether it was dirty) of the code writing this checkpoint
              "has_buffer": buffer_name is not None,
              "prefetcher": None if prefetcher is None else prefetcher.state_dict()}
-    save_agent_checkpoint(tmp, agent, cfg, extra=extra)
+    try:
+        save_agent_checkpoint(tmp, agent, cfg, extra=extra)
+    except (OSError, RuntimeError) as err:  # torch.save reports a full disk as an iostream RuntimeError
+        tmp.unlink(missing_ok=True)
+        free = shutil.disk_usage(run_dir).free / 2**20
+        raise OSError(f"writing the checkpoint {str(tmp)!r} failed ({free:.0f} MB free there): {err}") from err
     tmp.replace(path)
     _remove_buffers_except(run_dir, keep=buffer_name)
     return path

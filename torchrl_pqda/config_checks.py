@@ -246,16 +246,25 @@ def check_run_dir(run_dir: str | os.PathLike, resume: bool) -> None:
         )
 
 
-def preflight(cfg: Any, env, replay_buffer, make_eval_env: Callable[[str, int], Any]) -> None:
+def preflight(cfg: Any, env, replay_buffer, make_eval_env: Callable[[str, int], Any], checkpoint_bytes: int = 0) -> None:
     """What the built objects tell before the first step: every ``eval.modes`` env builds (sources included),
-    and the buffer's sampling-time transforms run on a batch of two zero transitions shaped like ``env``'s.
+    the buffer's sampling-time transforms run on a batch of two zero transitions shaped like ``env``'s, and the
+    disks hold the run at its peak (:mod:`torchrl_pqda.data.disk`; ``checkpoint_bytes``: the agent's checkpoint).
 
     Raises:
         ConfigError: naming ``eval.modes[i]`` or the augmentation fields, with the underlying error chained.
+        OSError: too little free disk, with the numbers.
     """
+    from torchrl_pqda.data.disk import check_disk_space, run_disk_needs, stored_row_bytes
     from torchrl_pqda.data.replay import select_stored
 
     f = _Fields(cfg)
+    storage = replay_buffer.storage
+    row_bytes = stored_row_bytes(storage, select_stored(env.fake_tensordict().reshape(-1)[:1]))
+    needs = run_disk_needs(storage.max_size * row_bytes, checkpoint_bytes, getattr(storage, "scratch_dir", None),
+                           f.get("run_dir"), save_buffer=bool(f.get("checkpoint.save_buffer", True)))
+    check_disk_space(needs, what=f"{storage.max_size} buffer rows of {row_bytes} bytes in the scratch folder, "
+                                 f"two buffer generations and the checkpoint in run_dir")
     seed = int(f.get("seed")) + int(f.get("eval.seed_offset", 0))
     for i, mode in enumerate(f.get("eval.modes", [])):
         try:

@@ -38,6 +38,8 @@ from torchrl.data import LazyMemmapStorage
 from torchrl.data.replay_buffers.samplers import Sampler
 from torchrl.data.replay_buffers.writers import Writer
 
+from torchrl_pqda.data.disk import check_disk_space, reserve
+
 # the rows' bookkeeping, under one sub-tensordict that sampling never returns
 STAMP = ("frame_stack", "stamp")  # int64: the row's absolute number (slot = stamp % capacity)
 FRAMES = ("frame_stack", "frames")  # int64 [k + 1]: stamps of the frames t+1-k .. t+1 (same-padded)
@@ -79,6 +81,17 @@ class FrameStackStorage(LazyMemmapStorage):
         self.frame_keys: tuple[NestedKey, ...] = tuple(unravel_key(k) for k in frame_keys)
         self.frame_stack = int(frame_stack)
 
+    def _init_standard(self, data: TensorDictBase) -> None:
+        """LazyMemmapStorage's memmaps, then their blocks reserved on disk: a full disk fails here, naming the
+        file, instead of a SIGBUS at the write that finds no block (:func:`~torchrl_pqda.data.disk.reserve`)."""
+        super()._init_standard(data)
+        for tensor in self._storage.values(include_nested=True, leaves_only=True):
+            try:
+                filename = tensor.filename
+            except (AttributeError, RuntimeError):  # anonymous memory (no scratch folder): nothing on a disk
+                continue
+            reserve(filename, tensor.numel() * tensor.element_size())
+
     @property
     def _rows(self) -> TensorDictBase:
         # LazyMemmapStorage's own memmap tensordict (its `_storage` attribute; no public accessor in torchrl 0.14)
@@ -118,6 +131,10 @@ class FrameStackStorage(LazyMemmapStorage):
         return out
 
     def dumps(self, path) -> None:
+        # the dump writes through memmaps too: check the room first, so a full disk is an OSError, not a SIGBUS
+        size = sum(t.numel() * t.element_size() for t in self._storage.values(include_nested=True, leaves_only=True))
+        Path(path).mkdir(parents=True, exist_ok=True)
+        check_disk_space({Path(path): size}, what=f"the replay buffer's dump to {str(path)!r}")
         super().dumps(path)
         layout = {"rows": len(self), "frame_keys": [list(k) if isinstance(k, tuple) else k
                                                      for k in self.frame_keys], "frame_stack": self.frame_stack}
