@@ -53,3 +53,4 @@ def write_results(out: str | Path, result: dict, lines: list[str]) -> None:
     out.with_suffix(".json").write_text(json.dumps({**result, "versions": versions()}, indent=2))
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
+    print(f"wrote {out.with_suffix('.md')} and {out.with_suffix('.json')}")

@@ -57,7 +57,6 @@ def main(argv: list[str] | None = None) -> int:
     command = f"python bench/invariance_probe.py {' '.join(args.policies)} --looks {args.looks} --steps {args.steps}"
     lines += ["", f"    {command} --out {args.out}"]
     write_results(args.out, {"root": str(root), "looks": looks, "steps": args.steps, "rows": rows}, lines)
-    print(f"wrote {args.out}.md and {args.out}.json")
     return 0
 
 

@@ -13,6 +13,7 @@ A sweep runs it once per job through hydra's launchers: ``python recipes/pqda_sa
 from __future__ import annotations
 
 import functools
+import math
 import sys
 import time
 from pathlib import Path
@@ -40,7 +41,7 @@ from torchrl_pqda.keys import TRAJ_ID
 from torchrl_pqda.mask_quality import MaskMonitor
 from torchrl_pqda.probe import make_probe
 from torchrl_pqda.run_dir import PREEMPTED_EXIT, Preemption, hold_run_dir, restart_unsaved_run
-from torchrl_pqda.run_logs import truncate_csv_logs
+from torchrl_pqda.run_logs import read_scalars, truncate_csv_logs
 from torchrl_pqda.sweep import claim_run_dir, current_job, threads_per_job
 from torchrl_pqda.training import make_logger, metrics_mean, record_video
 
@@ -102,6 +103,8 @@ def main(cfg: DictConfig) -> None:
         counters = load_run(run_dir, agent, buffer, cfg=plain_cfg, prefetcher=batches)
         counters.setdefault("evaluated", counters["frames"])  # runs saved before the field evaluated first
         truncate_csv_logs(run_dir, counters["frames"], counters["evaluated"])  # what a killed run logged after
+        logged = read_scalars(run_dir, "eval").get("return_train")  # the checkpoint precedes its frame's eval
+        counters["last_eval"] = logged[-1][1] if logged else counters["last_eval"]
     logger = make_logger(cfg.logger.backend, run_dir, cfg.logger.project, plain_cfg,
                          group=f"{cfg.algo.name}-{cfg.env.task}")
     repeat, total = cfg.env.action_repeat, cfg.collect.frames
@@ -160,8 +163,9 @@ def main(cfg: DictConfig) -> None:
                 next_ckpt += cfg.checkpoint.every_frames
             evaluate_if_due()
             bar.update(batch.numel() * repeat)
+            last = counters["last_eval"]
             bar.set_postfix(fps=f"{(counters['frames'] - start_frames) / (time.time() - t0):.0f}",
-                            eval=f"{counters['last_eval']:.1f}", updates=counters["updates"])
+                            eval="-" if math.isnan(last) else f"{last:.1f}", updates=counters["updates"])
             if stop.requested:  # a safe point: the step is stored, its updates done
                 checkpoint()
                 break

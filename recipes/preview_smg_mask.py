@@ -111,8 +111,11 @@ def main() -> None:
     ap.add_argument("--batch", type=int, default=8)
     ap.add_argument("--skip", type=int, default=10, help="GMM warm-up frames left out of the IoU")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--out", type=Path, default=Path("results/smg"))
+    ap.add_argument("--out", type=Path, default=Path("results/smg"),
+                    help="output folder: mask_preview.{png,md,json} go there")
     args = ap.parse_args()
+    if args.out.suffix:
+        ap.error(f"--out {args.out} is a folder (mask_preview.png, .md and .json go there), not a file name")
     torch.set_num_threads(1)
     import matplotlib
 
@@ -166,6 +169,7 @@ def main() -> None:
     (args.out / "mask_preview.json").write_text(json.dumps(
         {"command": cmd.strip(), "iou": ious, "fractions": fractions, "log": log}, indent=1) + "\n")
     print("\n".join(lines))
+    print(f"wrote {args.out}/mask_preview.png, .md and .json")
 
 
 if __name__ == "__main__":

@@ -42,12 +42,18 @@ run_one() {  # $1 = preset, $2 = seed
   if [ "$rc" = 0 ]; then
     echo "$(date -u +%FT%TZ) finished" >> "$log"
     touch "$dir.finished"
+  elif [ "$rc" = 75 ]; then  # stopped by a signal after its checkpoint: the next call resumes it
+    echo "$(date -u +%FT%TZ) stopped by a signal (exit 75); run this script again to continue" | tee -a "$log" >&2
+    return 75
   else
-    echo "$(date -u +%FT%TZ) stopped (exit $rc); run this script again to continue" >> "$log"
+    { echo "$(date -u +%FT%TZ) $dir failed (exit $rc); the end of $log:"; tail -n 5 "$log"; } >&2
+    echo "$(date -u +%FT%TZ) failed (exit $rc)" >> "$log"
+    return 1
   fi
 }
 export -f run_one
 export OUT FRAMES PY CKPT_EVERY EXTRA
 
 # seed-major order: every preset gets seed 0 before any gets seed 1, so a study cut short stays balanced
+# xargs exits non-zero when a run did: the script's status says whether every run finished
 for s in $SEEDS; do for p in $PRESETS; do echo "$p $s"; done; done | xargs -P "$JOBS" -L 1 bash -c 'run_one "$0" "$1"'

@@ -74,9 +74,18 @@ def test_verify_reports_a_broken_or_incomplete_root(mirror, tmp_path, capsys):
     assert dmcgb.main(["verify", str(dest)]) == 1
     out = capsys.readouterr().out
     assert "PROBLEM video_easy" in out and "video3.mp4: cannot open video" in out
-    assert "found 99 videos, expected 100" in out and "not a complete DMC-GB data root" in out
+    assert "PARTIAL video_hard: 99 of DMC-GB's 100 clips, all decode" in out  # fewer clips is not broken
+    assert "not a usable DMC-GB data root" in out
+    (dest / "video_easy" / "video3.mp4").unlink()  # a partial root (as ours keep) verifies, said partial
+    assert dmcgb.main(["verify", str(dest)]) == 0 and "(partial: fewer clips" in capsys.readouterr().out
     with pytest.raises(OSError, match=r"downloading file://.*/no-mirror/color_easy.pt failed"):
         dmcgb.fetch(tmp_path / "other", (tmp_path / "no-mirror").as_uri(), log=lambda line: None)
+
+
+def test_an_offline_fetch_says_what_to_do_in_a_few_lines(tmp_path, capsys):
+    assert dmcgb.main(["fetch", "--dest", str(tmp_path / "d"), "--source", (tmp_path / "none").as_uri()]) == 1
+    err = capsys.readouterr().err
+    assert "DATA_SOURCE=" in err and "PQDA_DMCGB_ROOT" in err and "Traceback" not in err and len(err.splitlines()) <= 6
 
 
 def test_small_frames_are_refused(tmp_path):

@@ -110,6 +110,8 @@ def test_smoke_run_writes_logs_and_checkpoint_then_resumes(tmp_path):
     assert ckpt["counters"]["frames"] == 160
     evals = (run_dir / "scalars" / "eval" / "return_train.csv").read_text().split()
     assert [line.split(",")[0] for line in evals] == ["96", "160"]
+    again = run_recipe(run_dir, "resume=true", "budget.frames=160", "budget.burst_updates=3")  # finished already
+    assert f"last eval return {float(evals[-1].split(',')[1]):.1f}" in again  # not nan: the logged last eval
 
 
 def test_paper_budget_is_dmcgb_schedule_in_agent_steps():

@@ -20,3 +20,16 @@ def test_extra_overrides_reach_every_run_last(tmp_path):
         assert c[0] == "recipes/pqda_sac.py" and "budget.frames=40000" in c and "seed=1" in c
         assert c[-2:] == ["precision=fp32", "eval.modes=[train]"]
     assert sorted(p.name for p in (tmp_path / "out").glob("*.finished")) == ["pqda-s1.finished", "sac-s1.finished"]
+
+
+def test_a_failed_run_is_said_on_screen_and_in_the_exit_status(tmp_path):
+    """Before: the script exited 0 with nothing on screen, its log saying to rerun (which cannot fix a config
+    error)."""
+    fake = tmp_path / "python"  # a recipe that fails at once, as a config error does
+    fake.write_text('#!/usr/bin/env bash\necho "ConfigError: agent.lmbda=-1: expected a number >= 0" >&2\nexit 1\n')
+    fake.chmod(0o755)
+    env = {**os.environ, "PY": str(fake), "PRESETS": "sac", "SEEDS": "0", "OUT": str(tmp_path / "out")}
+    proc = subprocess.run(["bash", str(SCRIPT)], env=env, cwd=tmp_path, capture_output=True, text=True)
+    assert proc.returncode != 0
+    assert "sac-s0 failed (exit 1)" in proc.stderr and "ConfigError: agent.lmbda=-1" in proc.stderr
+    assert not (tmp_path / "out" / "sac-s0.finished").exists()

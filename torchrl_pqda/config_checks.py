@@ -71,10 +71,17 @@ class _Fields:
         self.raw = _flatten(_plain(cfg, resolve=False))
 
     def name(self, field: str) -> str:
+        """``field``, with the field(s) it is set from when the config interpolates it (``${budget.frames}``, or
+        ``${oc.select:algo.batch_size,${budget.batch_size}}`` read as ``algo.batch_size, else budget.batch_size``)."""
         raw = self.raw.get(field)
-        if isinstance(raw, str) and raw.startswith("${") and raw.endswith("}"):
-            return f"{field} (= {raw[2:-1]})"
-        return field
+        if not (isinstance(raw, str) and raw.startswith("${") and raw.endswith("}")):
+            return field
+        inner = raw[2:-1]
+        if inner.startswith("oc.select:"):
+            key, _, default = inner.removeprefix("oc.select:").partition(",")
+            source = default[2:-1] if default.startswith("${") and default.endswith("}") else f"default {default}"
+            return f"{field} (= {key}, else {source})"
+        return f"{field} (= {inner})"
 
     def fail(self, field: str, expected: str) -> ConfigError:
         return ConfigError(f"{self.name(field)}={self.values.get(field)!r}: expected {expected}.")

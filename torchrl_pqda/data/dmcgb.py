@@ -75,7 +75,8 @@ def find_root() -> Path | None:
 def verify(root: str | os.PathLike, *, counts: dict[str, int] | None = None) -> list[str]:
     """Checks a DMC-GB data root: clip and colour-set counts, every clip decodes, frames of at least
     :data:`MIN_SIZE` pixels, colour files DMC-GB's format. Returns one line per part (a problem starts with
-    ``"PROBLEM"``).
+    ``"PROBLEM"``; a level with fewer clips than DMC-GB's, all of which decode, with ``"PARTIAL"``: evaluation
+    uses what it has and walks those clips in order).
 
     Args:
         root: the data root.
@@ -92,6 +93,12 @@ def verify(root: str | os.PathLike, *, counts: dict[str, int] | None = None) -> 
             report = verify_source(FrameSource.videos(root / level), count=counts[level], min_size=MIN_SIZE)
         except (FileNotFoundError, ValueError) as err:
             lines.append(f"PROBLEM {level}: {err}")
+            continue
+        short = [p for p in report.problems if p.startswith("found ")]  # fewer clips than DMC-GB's
+        broken = [p for p in report.problems if p not in short]
+        if short and not broken and 0 < len(report.source) < counts[level]:
+            lines.append(f"PARTIAL {level}: {len(report.source)} of DMC-GB's {counts[level]} clips, all decode "
+                         f"({report.source.root})")
             continue
         lines.append(("" if report.ok else "PROBLEM ") + f"{level}: {report.summary()}")
         lines += [f"PROBLEM   {p}" for p in report.problems[:10]]
@@ -158,7 +165,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.command == "fetch":
         root = Path(args.dest)
-        lines = fetch(root, args.source, force=args.force)
+        try:
+            lines = fetch(root, args.source, force=args.force)
+        except OSError as err:
+            print(f"{err}\nNo DMC-GB data was fetched into {root}. Instead, you can:\n"
+                  f"  - fetch from a copy: make data DATA_SOURCE=file:///path/to/dmcgb (any base URL with its layout)\n"
+                  f"  - use a copy in place: export {ENV_VAR}=/path/to/dmcgb, or eval.dmcgb_root=/path/to/dmcgb\n"
+                  f"  - run without it: the embedded test looks (held-out photographs, the seeded colour model)",
+                  file=sys.stderr)
+            return 1
     else:
         root = Path(args.root) if args.root else find_root()
         if root is None:
@@ -167,10 +182,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         lines = verify(root)
     print("\n".join(lines))
     if any(line.startswith("PROBLEM") for line in lines):
-        print(f"{root}: not a complete DMC-GB data root")
+        print(f"{root}: not a usable DMC-GB data root (see the PROBLEM lines)")
         return 1
     root = root.resolve()
-    print(f"DMC-GB data verified at {root}. Use it with:\n"
+    partial = " (partial: fewer clips than DMC-GB's, see above)" if any(ln.startswith("PARTIAL") for ln in lines) else ""
+    print(f"DMC-GB data verified at {root}{partial}. Use it with:\n"
           f"  python recipes/pqda_sac.py eval.dmcgb_root={root} 'eval.modes=[video_easy,video_hard]'\n"
           f"  make eval-cvdmc DMCGB_ROOT={root}")
     return 0

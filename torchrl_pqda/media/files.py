@@ -119,8 +119,9 @@ def load_image(path: str | os.PathLike) -> np.ndarray:
     img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if img is None or img.size == 0:
         raise ValueError(f"cannot decode image {str(path)!r}")
-    if img.dtype != np.uint8:  # 16-bit png/tif
-        img = (img.astype(np.float32) / max(float(img.max()), 1.0) * 255.0).astype(np.uint8)
+    if img.dtype != np.uint8:  # 16-bit png/tif, float exr/tif: scaled by their maximum, into [0, 255]
+        x = np.nan_to_num(img.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0).clip(min=0.0)
+        img = (x / max(float(x.max()), 1.0) * 255.0).round().clip(0, 255).astype(np.uint8)
     if img.ndim == 2:
         img = np.repeat(img[:, :, None], 3, axis=2)
     elif img.shape[2] == 4:

@@ -158,7 +158,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--min-size", type=int, default=None, help="smallest frame height and width accepted")
     p.add_argument("--sample", type=int, default=None, help="decode this many items (seeded), not all")
     args = p.parse_args(argv)
-    source = FrameSource.images(args.path) if args.kind == "images" else FrameSource.clips(args.path)
+    try:
+        source = FrameSource.images(args.path) if args.kind == "images" else FrameSource.clips(args.path)
+    except (FileNotFoundError, ValueError) as err:
+        print(err, file=sys.stderr)
+        return 1
     report = verify_source(source, count=args.count, min_size=args.min_size, sample=args.sample)
     print(report.summary())
     for line in report.problems[:20]:
