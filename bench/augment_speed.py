@@ -68,15 +68,18 @@ def main() -> None:
     transforms = {
         "RandomShift(pixels+mask)": RandomShift(in_keys=["pixels", "mask"], seed=0),
         "FBDA (matrix jitter, image bg)": FBDATransform(background=bg, seed=0),
+        "FBDA (matrix jitter, image bg, motion=per_frame)": FBDATransform(background=bg, motion="per_frame", seed=0),
+        "FBDA (matrix jitter, image bg, motion=pan)": FBDATransform(background=bg, motion="pan", seed=0),
         "FBDA (exact HSV jitter, image bg)": FBDATransform(background=bg, jitter="hsv", seed=0),
         "ForegroundJitter (matrix)": ForegroundJitter(seed=0),
         "BackgroundReplace (image bg)": BackgroundReplace(background=bg, seed=0),
         "RandomOverlay (a=0.5)": RandomOverlay(background=bg, seed=0),
+        "RandomOverlay (a=0.5, motion=per_frame)": RandomOverlay(background=bg, motion="per_frame", seed=0),
         "RandomConv": RandomConv(seed=0),
     }
     dmcgb = find_root()  # optional: only for the video-background row ($PQDA_DMCGB_ROOT or beside the repo)
     if dmcgb is not None:
-        transforms["FBDA (matrix jitter, video bg)"] = FBDATransform(
+        transforms["FBDA (matrix jitter, video bg, motion=video)"] = FBDATransform(
             background=VideoFolderBackground(dmcgb / "video_hard", size=84, max_frames=100), seed=0
         )
     update = _update_fn(batch)
