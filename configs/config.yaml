@@ -144,7 +144,7 @@ method:
     soda:                   # SODA (agents/soda.py); DMC-GB src/arguments.py
       _target_: torchrl_pqda.agents.soda.add_soda
       projection_dim: 100   # projection_dim
-      lr: 1e-3              # aux_lr (Adam of SODA's objective)
+      lr: 3e-4              # aux_lr (Adam of SODA's objective): scripts/soda.sh passes 3e-4 (arguments.py's default: 1e-3)
       beta: 0.9             # aux_beta
       every: 2              # aux_update_freq
       tau: 0.005            # soda_tau: momentum of the target projection encoder

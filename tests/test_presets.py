@@ -28,6 +28,7 @@ TABLE = {
     "sac": (None, [], "none", "none"),
     "drq": (None, [SHIFT, SHIFT_NEXT], "none", "none"),
     "svea": (None, [SHIFT, SHIFT_NEXT, OVERLAY], "svea", "none"),
+    "svea_conv": (None, [SHIFT, SHIFT_NEXT, ("RandomConv", ["pixels"], ["pixels_aug"])], "svea", "none"),
     "sac_paqc": (None, [("RandomShift", ["pixels"], ["pixels_aug"]), SHIFT, SHIFT_NEXT], "paqc", "none"),
     "pqda_q_orig": (GMM, [SHIFT_MASK, SHIFT_NEXT, FBDA], "q_orig", "none"),
     "pqda_gt_mask": ("GTMaskTransform:", [SHIFT_MASK, SHIFT_NEXT, FBDA], "paqc", "none"),

@@ -176,7 +176,9 @@ def validate_config(cfg: Any) -> None:
     if batch > capacity:
         raise ConfigError(
             f"{f.name('buffer.batch_size')}={batch} exceeds the buffer's capacity of {capacity} transitions "
-            f"(buffer.capacity, capped at collect.frames / env.action_repeat): every batch would repeat some."
+            f"(buffer.capacity, capped at collect.frames / env.action_repeat): every batch would repeat some. "
+            f"Pass budget.frames={batch * repeat} or more (and buffer.capacity >= {batch}), or a buffer.batch_size "
+            f"of at most {capacity}."
         )
     f.integer("buffer.prefetch", 0, optional=True)
 

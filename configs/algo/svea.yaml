@@ -1,4 +1,5 @@
-# SVEA (Hansen et al. 2021): random shift + random overlay, joint clean/augmented critic loss
+# SVEA (Hansen et al. 2021) with random overlay, the paper's "SVEA (overlay)": random shift + overlay, joint
+# clean/augmented critic loss. DMC-GB's code runs random conv instead: algo=svea_conv
 name: svea
 mask: none
 shift: true
