@@ -44,7 +44,7 @@ agent:
   aug_view: ${oc.select:algo.aug_view,pixels_aug}  # frames the consistency term reads: pixels_aug (sampling) or pixels_masked (SGQN, in the update)
   batch_size: ${oc.select:algo.sac_batch_size,null}  # rows of each batch the SAC loss uses (null: all; SODA: budget.batch_size of its 256)
   # DMControl-GB's SAC details (its src/algorithms/), its values by default; the other value of each is SAC-AE/DrQ's,
-  # and this recipe's before issue 11 (README: SAC details)
+  # and this recipe's earlier defaults (docs/recipe.md: SAC details)
   init: dmcgb               # weights: dmcgb (orthogonal Linear, delta-orthogonal conv, zero bias) | torch (PyTorch's defaults)
   log_std_bounds: [-10, 2]  # the actor's log-std squashed by tanh into this range | null: TorchRL's biased softplus scale
   pixel_offset: 0.0         # encoder input = pixels / 255 + offset (DrQ/SAC-AE: -0.5)

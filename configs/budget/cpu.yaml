@@ -1,4 +1,4 @@
-# What a 2-core CPU finishes in about an hour here (README: measured time and return); not the papers' scale.
+# What a 2-core CPU finishes in about an hour here (results/learning/README.md: time and return); not the papers' scale.
 frames: 40000               # environment frames (5k agent steps at action repeat 8)
 seed_frames: 1000           # random-action frames before updates (125 agent steps at action repeat 8)
 burst_updates: 0            # updates run at once when the seed frames are in (paper: 1000)
