@@ -96,6 +96,9 @@ def main(cfg: DictConfig) -> None:
     buffer = make_buffer(cfg)
     ckpt_bytes = 3 * sum(t.numel() * t.element_size() for t in agent.state_dict().values())  # weights + Adam's
     preflight(cfg, env, buffer, make_eval_env, ckpt_bytes)  # eval envs, augmentations, disk: before the first step
+    for t in buffer.transform:  # which background each augmentation draws from: a streamed folder or a pool
+        if getattr(t, "background", None) is not None:
+            print(f"{type(t).__name__}: background {t.background!r}")
     batches = make_prefetcher(cfg, buffer)  # same seed, same batches, prefetched or not
     # evaluated: frames of the last finished evaluation (the checkpoint of a frame is saved before its eval)
     counters = {"frames": 0, "updates": 0, "evaluated": 0, "last_eval": float("nan")}

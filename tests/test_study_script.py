@@ -29,7 +29,7 @@ def test_a_failed_run_is_said_on_screen_and_in_the_exit_status(tmp_path):
     fake.write_text('#!/usr/bin/env bash\necho "ConfigError: agent.lmbda=-1: expected a number >= 0" >&2\nexit 1\n')
     fake.chmod(0o755)
     env = {**os.environ, "PY": str(fake), "PRESETS": "sac", "SEEDS": "0", "OUT": str(tmp_path / "out")}
-    proc = subprocess.run(["bash", str(SCRIPT)], env=env, cwd=tmp_path, capture_output=True, text=True)
+    proc = subprocess.run(["bash", str(SCRIPT)], env=env, cwd=tmp_path, capture_output=True, text=True, check=False)
     assert proc.returncode != 0
     assert "sac-s0 failed (exit 1)" in proc.stderr and "ConfigError: agent.lmbda=-1" in proc.stderr
     assert not (tmp_path / "out" / "sac-s0.finished").exists()

@@ -15,6 +15,7 @@ from torchrl_pqda.data.frame_stack_buffer import (
 )
 from torchrl_pqda.data.prefetch import SeededPrefetcher, sampling_generators
 from torchrl_pqda.data.replay import STORED_KEYS, make_replay_buffer, select_stored
+from torchrl_pqda.data.streaming import StreamingImageBackground
 
 __all__ = [
     "STORED_KEYS",
@@ -25,6 +26,7 @@ __all__ = [
     "ImageFolderBackground",
     "SeededPrefetcher",
     "SkimageBackground",
+    "StreamingImageBackground",
     "VideoFolderBackground",
     "default_background",
     "make_background",

@@ -67,10 +67,13 @@ class BackgroundDraw(NamedTuple):
         window: for ``"pan"``, the window of each frame in the image, float ``[n, T, 3]`` as ``(scale, x, y)``:
             its side as a fraction of the image's and its centre in ``[-1, 1]`` (``affine_grid``'s units);
             ``None`` otherwise (the whole image).
+        pool: the pool ``idx`` indexes, when the source replaces its pool at each draw (a streamed folder);
+            ``None``: the source's own.
     """
 
     idx: torch.Tensor
     window: torch.Tensor | None = None
+    pool: torch.Tensor | None = None
 
 
 class BackgroundSource:
@@ -206,19 +209,19 @@ class BackgroundSource:
         """
         if not isinstance(draw, BackgroundDraw):
             draw = BackgroundDraw(draw)
-        idx = draw.idx
+        idx, pool = draw.idx, self.pool if draw.pool is None else draw.pool
         n, num_frames = idx.shape
         hw = self.size if size is None else as_size(size)
         if draw.window is not None:
-            out = _crop_windows(self.pool[idx[:, 0].to(self.pool.device)], draw.window, hw)
+            out = _crop_windows(pool[idx[:, 0].to(pool.device)], draw.window, hw)
             return out if device is None else out.to(device)
         if bool((idx == idx[:, :1]).all()):
             # a still image per sample: gather once, expand over the frames (no copy)
-            out = self.pool[idx[:, 0].to(self.pool.device)][:, None].expand(n, num_frames, *self.pool.shape[1:])
+            out = pool[idx[:, 0].to(pool.device)][:, None].expand(n, num_frames, *pool.shape[1:])
         else:
-            out = self.pool[idx.reshape(-1).to(self.pool.device)].view(n, num_frames, *self.pool.shape[1:])
-        if hw != self.size:
-            flat = out.reshape(n * num_frames, 3, *self.size).float()
+            out = pool[idx.reshape(-1).to(pool.device)].view(n, num_frames, *pool.shape[1:])
+        if hw != tuple(pool.shape[-2:]):
+            flat = out.reshape(n * num_frames, 3, *pool.shape[-2:]).float()
             flat = F.interpolate(flat, size=hw, mode="bilinear", align_corners=False, antialias=True)
             out = flat.round_().clamp_(0, 255).to(torch.uint8).view(n, num_frames, 3, *hw)
         if device is not None:

@@ -248,7 +248,9 @@ def make_background(
     """Builds a background source from a config value.
 
     Args:
-        kind_or_path: ``"skimage"`` (default: scikit-image's training photographs), a folder of images, a folder
+        kind_or_path: ``"skimage"`` (default: scikit-image's training photographs), a folder of images (one with
+            more files than ``pool_size`` is streamed: :class:`~torchrl_pqda.data.streaming.StreamingImageBackground`,
+            fresh images every batch, ``pool_size`` a batch; a smaller one is decoded once into a pool), a folder
             of videos (detected: a folder holding any :data:`~torchrl_pqda.media.VIDEO_EXTENSIONS` file is a video
             folder), a single video file, a :class:`~torchrl_pqda.media.FrameSource` (images become an image pool,
             clips a video pool), or an already built :class:`BackgroundSource` (returned as is).
@@ -269,6 +271,10 @@ def make_background(
     if isinstance(kind_or_path, str) and kind_or_path.lower() in ("skimage", "default"):
         return SkimageBackground(pool_size=pool_size, size=size, seed=seed)
     frames = background_frames(kind_or_path)
+    if frames.is_still and len(frames) > pool_size:  # more files than a pool holds: fresh images every batch
+        from torchrl_pqda.data.streaming import StreamingImageBackground
+
+        return StreamingImageBackground(frames, size=size, batch=pool_size, seed=seed)
     if frames.is_still:
         return ImageFolderBackground(frames, pool_size=pool_size, size=size, seed=seed)
     return VideoFolderBackground(frames, size=size, max_frames=max_frames)
