@@ -43,7 +43,7 @@ from torchrl_pqda.probe import make_probe
 from torchrl_pqda.run_dir import PREEMPTED_EXIT, Preemption, hold_run_dir, restart_unsaved_run
 from torchrl_pqda.run_logs import read_scalars, truncate_csv_logs
 from torchrl_pqda.sweep import claim_run_dir, current_job, threads_per_job
-from torchrl_pqda.training import make_logger, metrics_mean, record_video
+from torchrl_pqda.training import log_video_file, make_logger, metrics_mean, record_video
 
 
 def evaluate_agent(cfg, agent, make_eval_env, logger, frames: int, run_dir: Path, probe=None) -> float:
@@ -53,7 +53,9 @@ def evaluate_agent(cfg, agent, make_eval_env, logger, frames: int, run_dir: Path
     seed = cfg.seed + cfg.eval.seed_offset
     records = evaluate(agent.policy, make_eval_env, ["train", *cfg.eval.modes], cfg.eval.episodes, seed)
     if cfg.eval.save_video:
-        record_video(make_eval_env("train", seed), agent.policy, run_dir / f"eval_train_{frames}.mp4")
+        video = run_dir / f"eval_train_{frames}.mp4"
+        record_video(make_eval_env("train", seed), agent.policy, video)
+        log_video_file(logger, "eval/video_train", video, frames)  # wandb: the run's media too
     for name, value in (probe(agent.policy) if probe else {}).items():
         logger.log_scalar(f"probe/{name}", value, step=frames)
     agent.policy.train()

@@ -12,7 +12,7 @@ import torch
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-__all__ = ["make_logger", "metrics_mean", "record_video", "write_video"]
+__all__ = ["log_video_file", "make_logger", "metrics_mean", "record_video", "write_video"]
 
 
 @torch.no_grad()
@@ -22,6 +22,19 @@ def record_video(env: EnvBase, policy, path: str | Path, fps: int = 25) -> None:
         rollout = env.rollout(max_steps=100_000, policy=policy, break_when_any_done=True)
     env.close()
     write_video(rollout["next", "pixels"][..., -3:, :, :].permute(0, 2, 3, 1).cpu().numpy(), path, fps)
+
+
+def log_video_file(logger, name: str, path: str | Path, step: int) -> bool:
+    """Send an mp4 already on disk to a wandb logger (as a ``wandb.Video`` from the file: no moviepy needed);
+    returns whether it was sent. Other loggers keep the file where it is (``run_dir``)."""
+    from torchrl.record.loggers import WandbLogger
+
+    if not isinstance(logger, WandbLogger):
+        return False
+    import wandb
+
+    logger.log_metrics({name: wandb.Video(str(path), format="mp4")}, step=step)
+    return True
 
 
 def write_video(frames: np.ndarray, path: str | Path, fps: int = 25) -> None:
