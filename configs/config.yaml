@@ -166,7 +166,7 @@ method:
       back_coef: 2.0        # back_scale: the background model recovers the attribution view's image
       action_coef: 1.0      # action_scale: inverse dynamics through the (shared) encoder
       fore_coef: 0.1        # fore_scale: foreground consistency, augmented vs clean
-      mask_ratio: 0.06      # mask_percentage (smg.sh for walker-walk; the reference sets it per task)
+      mask_ratio: ${oc.select:task.smg_mask_ratio,0.06}  # mask_percentage: per task (configs/task/*.yaml)
       mask_warmup: 1000     # agent updates before the mask-ratio term joins (smg.py: step > 1000)
       attrib_prob: 0.25     # consistency_aug: randint(0, 3) == 0 -> attribution view, else the overlay
       lr: 1e-3              # the auxiliary Adam (hard-coded in smg.py; --aux_lr 3e-4 is not read)

@@ -557,3 +557,16 @@ def test_a_failed_save_names_the_path_and_leaves_the_previous_pair_whole(tmp_pat
     assert not list(tmp_path.glob("*.tmp"))  # no partial files beside the previous pair
     fresh = make_replay_buffer(16, 2)
     assert load_run(tmp_path, small_agent(1), fresh)["frames"] == 4 and stored_rows(fresh) == [0, 1, 2, 3, 4]
+
+
+def test_resume_ignores_the_nodes_of_masks_augmentations_and_methods_the_run_does_not_use():
+    """A release that changes SODA's learning rate must not refuse to resume a pqda run; a change of the run's own
+    augmentation still does."""
+    old = {"seed": 0, "method": {"kind": "none", "kinds": {"soda": {"lr": 1e-3}}},
+           "augment": {"kind": ["fbda"], "kinds": {"fbda": {"motion": None}, "overlay": {"alpha": 0.5}}}}
+    now = {"seed": 0, "method": {"kind": "none", "kinds": {"soda": {"lr": 3e-4}}},
+           "augment": {"kind": ["fbda"], "kinds": {"fbda": {"motion": None}, "overlay": {"alpha": 0.4}}}}
+    assert check_resume(old, now) == []
+    now["augment"]["kinds"]["fbda"]["motion"] = "per_frame"
+    with pytest.raises(ConfigError, match="augment.kinds.fbda.motion=None, now augment.kinds.fbda.motion='per_frame'"):
+        check_resume(old, now)

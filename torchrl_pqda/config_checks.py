@@ -319,6 +319,9 @@ def check_resume(stored: Mapping, new: Any, *, source: str | os.PathLike = "the 
         torchrl_pqda.config_checks.ConfigError: resume=true refuses a different run: the checkpoint was ...
     """
     old, now = _flatten(_plain(stored, resolve=True)), _flatten(_plain(new, resolve=True))
+    unused = _unused_nodes(old) & _unused_nodes(now)  # another preset's mask, augmentation or method node
+    old = {k: v for k, v in old.items() if not k.startswith(tuple(unused))}
+    now = {k: v for k, v in now.items() if not k.startswith(tuple(unused))}
     safe = [k for k in sorted(set(old) | set(now)) if k.startswith(SAFE_ON_RESUME) or k in SAFE_ON_RESUME]
     changed = sorted(k for k in set(old) & set(now) if not _same(old[k], now[k]) and k != "resume")
     refused = [k for k in changed if k not in safe]
@@ -335,6 +338,18 @@ def check_resume(stored: Mapping, new: Any, *, source: str | os.PathLike = "the 
     for line in allowed:
         log.warning("resume: changed since %s (allowed): %s", source, line)
     return allowed
+
+
+def _unused_nodes(flat: Mapping[str, Any]) -> set[str]:
+    """The ``mask.kinds.<k>.``, ``augment.kinds.<k>.`` and ``method.kinds.<k>.`` prefixes the run does not pick
+    (``mask.kind``, ``augment.kind``, ``method.kind``): their values do not define it."""
+    unused = set()
+    for section in ("mask", "augment", "method"):
+        picked = flat.get(f"{section}.kind", "none")
+        picked = set(picked) if isinstance(picked, (list, tuple)) else {picked}
+        names = {k.split(".")[2] for k in flat if k.startswith(f"{section}.kinds.") and k.count(".") >= 3}
+        unused |= {f"{section}.kinds.{n}." for n in names - picked}
+    return unused
 
 
 def _same(a: Any, b: Any) -> bool:

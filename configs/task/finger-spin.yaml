@@ -1,3 +1,4 @@
 # finger-spin: DMControl-GB action repeat
 name: finger-spin
 action_repeat: 2  # physics steps per agent step
+smg_mask_ratio: 0.064  # SMG's mask-ratio prior: the ground-truth foreground share, measured (results/methods/gt_mask_fraction.md)
