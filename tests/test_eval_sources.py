@@ -107,6 +107,7 @@ def test_an_evaluation_on_the_augmentation_source_is_refused(tmp_path):
     check_disjoint(training_frames(cfg), EvalSources(video_hard=other), ["video_hard"])
 
 
+@pytest.mark.slow
 def test_the_recipe_refuses_before_training(tmp_path):
     clips = _clips(tmp_path / "clips", 2)
     run_dir = tmp_path / "run"

@@ -56,6 +56,7 @@ def _recipe(run_dir, *overrides, **kw):
     return subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, **kw)
 
 
+@pytest.mark.slow
 def test_a_run_stopped_before_its_first_checkpoint_resumes_from_nothing(tmp_path):
     run_dir = tmp_path / "run"
     (run_dir / "scalars" / "train").mkdir(parents=True)  # what a Ctrl-C before the first checkpoint leaves
@@ -65,6 +66,7 @@ def test_a_run_stopped_before_its_first_checkpoint_resumes_from_nothing(tmp_path
     assert "done: 96 frames" in out.decode()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_signal_saves_a_checkpoint_prints_one_line_and_exits_to_be_resumed(tmp_path, sig):
     """What SLURM (SIGTERM) and Ctrl-C (SIGINT) did before: exit 143 / a traceback, nothing saved, the scratch

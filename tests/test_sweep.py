@@ -33,6 +33,7 @@ def sweep(tmp_path, *overrides):
     return proc
 
 
+@pytest.mark.slow
 def test_joblib_sweep_of_2_seeds_x_2_presets_feeds_the_aggregate_table(tmp_path):
     pytest.importorskip("hydra_plugins.hydra_joblib_launcher")
     sweep(tmp_path, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "threads=null", "seed=0,1", "algo=sac,pqda")
@@ -56,6 +57,7 @@ def test_joblib_sweep_of_2_seeds_x_2_presets_feeds_the_aggregate_table(tmp_path)
     assert (out / "curves.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_submitit_launcher_runs_a_job_with_the_local_executor(tmp_path):
     pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
     sweep(tmp_path, "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10", "seed=3", "algo=sac")

@@ -3,7 +3,7 @@
 ``SACLoss.forward`` is public and :class:`PAQCLoss` calls it; what it overrides is the public
 ``qvalue_v2_loss``, to put the clean and augmented rows through the twin Q heads in one batched call. That
 method has no public building blocks, so the three it needs are reached here, each named after the torchrl
-member it wraps, and tested against ``SACLoss.qvalue_v2_loss`` itself in ``tests/test_sac_internals.py`` (a
+member it wraps, and tested against ``SACLoss.qvalue_v2_loss`` itself in ``tests/objectives/test_sac_internals.py`` (a
 torchrl release that renames or changes one fails there, not in a training run):
 
 - :func:`td_target`: ``SACLoss._compute_target_v2``, SAC v2's TD target (the next action drawn from the current

@@ -200,14 +200,18 @@ class PAQCLoss(PixelSACLoss):
             return [sac.twin_q(self, td_q)]
         td_aug = td_q.clone(False)
         td_aug.set(self.tensor_keys.observation, tensordict.get(self.tensor_keys.observation_aug))
-        rows = [td_q, td_aug]
+        rows, q_pol = [td_q, td_aug], None
         if self.consistency == "paqc":  # eq. 5: a' = mu(Aug(s)); q_orig (eq. 4) keeps the buffer action
             td_aug.set(self.tensor_keys.action, self.policy_mean(tensordict, self.actor_key(augmented=True)))
             td_pol = td_q.clone(False)
             td_pol.set(self.tensor_keys.action, self.policy_mean(tensordict, self.actor_key()))
-            rows.append(td_pol)
-        q = sac.twin_q(self, torch.cat(rows, 0))  # one call: every row set together
-        return list(q.chunk(len(rows), dim=1))
+            if self.clean_action == "policy":  # a term of the loss: in the batched call, with its gradient
+                rows.append(td_pol)
+            else:  # a diagnostic only (the view and action gaps): apart, without gradient
+                with torch.no_grad():
+                    q_pol = sac.twin_q(self, td_pol)
+        q = sac.twin_q(self, torch.cat(rows, 0))  # one call: clean and augmented rows together
+        return list(q.chunk(len(rows), dim=1)) + ([q_pol] if q_pol is not None else [])
 
     def qvalue_v2_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """``L_Q`` (TorchRL's SAC v2 critic loss, summed over the Q heads) and, from the same Q pass, the

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-MAIN = runpy.run_path(str(Path(__file__).parents[1] / "recipes" / "compare_runs.py"))["main"]
+MAIN = runpy.run_path(str(Path(__file__).parents[2] / "recipes" / "compare_runs.py"))["main"]
 
 
 def _run(root: Path, preset: str, scalars: dict[str, list[tuple[int, float]]]) -> str:

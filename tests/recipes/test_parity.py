@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-MAIN = runpy.run_path(str(Path(__file__).parents[1] / "recipes" / "parity.py"))["main"]
+MAIN = runpy.run_path(str(Path(__file__).parents[2] / "recipes" / "parity.py"))["main"]
 
 
 def _run(root: Path, preset: str, seed: int, precision: str | None, returns: list[float], q_gap=None,

@@ -52,9 +52,13 @@ def test_two_updates_match_the_recorded_agent(consistency):
                                              **LEGACY_CONFIG))
     metrics = [agent.update(fake_batch(seed=s)) for s in (0, 1)]
     expected_metrics, expected_checksum = RECORDED[consistency]
+    added = {"q_gap_view", "q_gap_action"} if consistency == "paqc" else set()  # diagnostics logged since
     for got, expected in zip(metrics, expected_metrics):
-        assert got == pytest.approx(expected, rel=1e-5, abs=1e-7)
+        assert set(got) == set(expected) | added
+        assert {k: got[k] for k in expected} == pytest.approx(expected, rel=1e-5, abs=1e-7)
     # every weight after the updates: online and target encoder, actor, twin Q and their targets, log alpha
     states = [agent.encoder.state_dict(), agent.target_encoder.state_dict(), agent.loss.state_dict()]
     checksum = sum(float(v.double().sum()) for sd in states for v in sd.values() if v.is_floating_point())
-    assert checksum == pytest.approx(expected_checksum, rel=1e-6)
+    # 1e-5 as for the metrics: float32 round-off of two Adam steps moves the sum by 1.5e-6 on another CPU (an EPYC
+    # here gave -581.00579 against the recorded -581.00668, the old code as the new), a real change by far more
+    assert checksum == pytest.approx(expected_checksum, rel=1e-5)

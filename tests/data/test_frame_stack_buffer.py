@@ -63,6 +63,7 @@ def assert_stored_as_given(rb, steps, index):
         assert torch.equal(got[key], want[key]), key
 
 
+@pytest.mark.slow
 def test_stacks_from_a_parallel_env_collector_equal_the_env_stacks():
     """2 workers with different episode lengths (10 and 8 steps), GMM masks, episodes across collector batches."""
     make = functools.partial(make_env, "cartpole-swingup", render_quality="fast", image_size=32,

@@ -13,7 +13,7 @@ from torchrl.collectors import Collector
 from torchrl_pqda.data.replay import select_stored
 from torchrl_pqda.factories import make_agent, make_buffer, make_sampling_transforms, make_train_env
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PRESETS = sorted(p.stem for p in (ROOT / "configs" / "algo").glob("*.yaml"))
 
 
@@ -92,6 +92,7 @@ def run_recipe(run_dir, *overrides):
     return proc.stdout
 
 
+@pytest.mark.slow
 def test_smoke_run_writes_logs_and_checkpoint_then_resumes(tmp_path):
     run_dir = tmp_path / "run"
     out = run_recipe(run_dir, "eval.modes=[color_hard]", "budget.burst_updates=3")

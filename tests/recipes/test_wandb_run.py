@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 wandb_pb2 = pytest.importorskip("wandb.proto.wandb_internal_pb2")
 
 
@@ -34,6 +34,7 @@ def read_records(path: Path) -> list:
     return records
 
 
+@pytest.mark.slow
 def test_an_offline_wandb_run_holds_what_the_recipe_logged(tmp_path):
     run_dir = tmp_path / "pqda-cartpole-swingup-s0"
     env = {**os.environ, "MUJOCO_GL": "egl", "WANDB_MODE": "offline", "WANDB_SILENT": "true"}

@@ -112,6 +112,7 @@ def test_episode_length_counts_agent_steps_and_action_repeat_shares_it():
     assert td.shape == (robot.EPISODE_LENGTH // 2,) and td["next", "done"][-1].item()
 
 
+@pytest.mark.slow
 def test_seeded_and_parallel_workers_differ():
     one = make_env("robot-peg_in_box", seed=5, frame_stack=1, render_quality="fast").reset()["pixels"]
     again = make_env("robot-peg_in_box", seed=5, frame_stack=1, render_quality="fast").reset()["pixels"]

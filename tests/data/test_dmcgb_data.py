@@ -17,7 +17,7 @@ from torchrl_pqda.media import FrameSource
 from torchrl_pqda.media.verify import main as verify_main
 from torchrl_pqda.media.verify import verify_source
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 COLOR_KEYS = ("self_rgb", "skybox_rgb", "grid_rgb1", "grid_rgb2")
 
 

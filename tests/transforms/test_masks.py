@@ -201,6 +201,7 @@ def test_batched_env_partial_reset_outside_workers():
     assert torch.equal(t._last_mask[1], before[1])
 
 
+@pytest.mark.slow
 def test_parallel_env_inside_and_outside_workers():
     # Inside: each worker's square starts elsewhere, so a model shared between workers would mix the two.
     # Outside: one transform on the batched env keeps one model per worker row. One ParallelEnv for both (cost).
@@ -492,6 +493,7 @@ def test_gt_mask_outside_dm_control_raises():
         TransformedEnv(MovingSquareEnv(), GTMaskTransform()).rollout(1)
 
 
+@pytest.mark.slow
 def test_gmm_mask_in_make_env_parallel_workers():
     env = make_env(
         "cartpole-swingup", render_quality="fast", frame_stack=3, num_envs=2,

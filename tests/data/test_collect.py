@@ -12,7 +12,7 @@ from torchrl_pqda.data.replay import select_stored
 from torchrl_pqda.factories import make_buffer, make_collector, make_train_env
 from torchrl_pqda.keys import MASK, PIXELS, TRAJ_ID
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def config(*overrides):
@@ -20,6 +20,7 @@ def config(*overrides):
         return compose("config", overrides=["budget=smoke", "buffer.prefetch=0", "augment.pool_size=8", *overrides])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
 def test_workers_store_separate_trajectories_with_their_masks(workers, tmp_path):
     # pqda: GMM masks computed at collection, inside each worker's env; action repeat 100: 10-step episodes,

@@ -399,6 +399,7 @@ def fake_evaluate(fail=False):
 SMALL = ["agent.hidden_dim=32", "agent.num_filters=8", "augment.pool_size=8", "logger.log_every=2"]
 
 
+@pytest.mark.slow
 def test_recipe_saves_before_evaluating_and_resume_finishes_the_evaluation(tmp_path, monkeypatch):
     recipe = load_recipe()
     run_dir = tmp_path / "run"
@@ -421,6 +422,7 @@ def test_recipe_saves_before_evaluating_and_resume_finishes_the_evaluation(tmp_p
     assert is_finished(run_dir)  # at the longer budget's end
 
 
+@pytest.mark.slow
 def test_recipe_same_seed_same_run_with_prefetch_and_resume_continues_the_stream(tmp_path, monkeypatch):
     recipe = load_recipe()
     monkeypatch.setattr(recipe, "evaluate", fake_evaluate())

@@ -8,7 +8,7 @@ import pytest
 
 from torchrl_pqda.run_logs import read_eval_points
 
-KEEP = runpy.run_path(str(Path(__file__).parents[1] / "recipes" / "keep_runs.py"))
+KEEP = runpy.run_path(str(Path(__file__).parents[2] / "recipes" / "keep_runs.py"))
 
 LOG = ("2026-12-20T13:36:23Z start runs/study/pqda-s1 resume=false\n"
        "precision=auto: the encoder computes in torch.bfloat16 on cpu\n"

@@ -4,7 +4,7 @@ import os
 import subprocess
 from pathlib import Path
 
-SCRIPT = Path(__file__).parents[1] / "recipes" / "study.sh"
+SCRIPT = Path(__file__).parents[2] / "recipes" / "study.sh"
 
 
 def test_extra_overrides_reach_every_run_last(tmp_path):

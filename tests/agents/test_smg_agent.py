@@ -16,7 +16,7 @@ from torchrl_pqda.data import BackgroundSource
 SPEC = Bounded(-1, 1, shape=(2,))
 S, N = 28, 4  # small frames: the decoders' cost grows with the image
 VIEWS = {"pixels": "feature", "pixels_smg": "feature_aug"}
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def images(seed=0):

@@ -12,7 +12,7 @@ from hydra import compose, initialize_config_dir
 
 from torchrl_pqda.factories import make_mask_factory, make_sampling_transforms
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 NEXT = "('next', 'pixels')"
 SHIFT = ("RandomShift", ["pixels"], ["pixels"])
 SHIFT_MASK = ("RandomShift", ["pixels", "mask"], ["pixels", "mask"])

@@ -17,7 +17,7 @@ from torchrl_pqda.factories import make_agent
 from torchrl_pqda.objectives.attribution import AttributionMask
 
 SPEC = Bounded(-1, 1, shape=(2,))
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SGQN_VIEWS = {"pixels": "feature", "pixels_masked": "feature_aug"}
 
 

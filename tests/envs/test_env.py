@@ -82,6 +82,7 @@ def test_fast_rendering_changes_the_look():
         make_env("walker-walk", render_quality="ultra")
 
 
+@pytest.mark.slow
 def test_parallel_env_specs_and_distinct_workers():
     env = make_env("cartpole-swingup", seed=0, render_quality="fast", num_envs=2)
     try:

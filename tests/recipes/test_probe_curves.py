@@ -1,0 +1,28 @@
+"""recipes/probe_curves.py: returns and probe ratios of runs at chosen frames, one markdown row each."""
+
+import runpy
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _run(root: Path, name: str, points: dict[str, list[tuple[int, float]]]) -> Path:
+    run = root / name / "pqda-s0"
+    for key, rows in points.items():
+        group, scalar = key.split("/")
+        path = run / "scalars" / group / f"{scalar}.csv"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text("".join(f"{f},{v}\n" for f, v in rows))
+    return run
+
+
+def test_rows_per_run_and_frame_with_missing_values_dashed(tmp_path):
+    a = _run(tmp_path, "per_frame", {"eval/return_train": [(4000, 100.4), (8000, 150.6)],
+                                     "probe/ratio_moving": [(4000, 0.812), (8000, 0.5)]})
+    b = _run(tmp_path, "static", {"eval/return_train": [(4000, 90.0)]})
+    main = runpy.run_path(str(ROOT / "recipes" / "probe_curves.py"))["main"]
+    lines = main([str(a), str(b), "--frames", "4000,8000,12000", "--out", str(tmp_path / "t.md")])
+    assert lines[0] == "| run | frames | return_train | ratio_moving |"
+    assert "| per_frame/pqda-s0 | 4000 | 100 | 0.81 |" in lines and "| per_frame/pqda-s0 | 8000 | 151 | 0.50 |" in lines
+    assert "| static/pqda-s0 | 4000 | 90 | - |" in lines and not any("12000" in line for line in lines)
+    assert (tmp_path / "t.md").read_text().splitlines() == lines
