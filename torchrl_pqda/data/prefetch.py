@@ -30,8 +30,9 @@ __all__ = ["SeededPrefetcher", "batch_seed", "sampling_generators"]
 
 
 def sampling_generators(replay_buffer) -> list[torch.Generator]:
-    """The own generators of a buffer's sampling-time transforms (augmentation RNG), in transform order."""
-    from torchrl_pqda.transforms import SamplingTransform
+    """The own generators of a buffer's sampling-time transforms (augmentation RNG), in transform order: every
+    transform with a ``torch.Generator`` as its ``generator`` (``SamplingTransform``'s; read by that attribute, so
+    the data layer imports nothing from the transforms above it)."""
 
     def walk(transform) -> list:
         if isinstance(transform, Compose):
@@ -39,7 +40,7 @@ def sampling_generators(replay_buffer) -> list[torch.Generator]:
         return [transform]
 
     transform = None if replay_buffer is None else replay_buffer.transform
-    return [t.generator for t in walk(transform) if isinstance(t, SamplingTransform)]
+    return [t.generator for t in walk(transform) if isinstance(getattr(t, "generator", None), torch.Generator)]
 
 
 def batch_seed(seed: int, batch: int) -> int:
