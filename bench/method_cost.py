@@ -43,7 +43,8 @@ PAPER_HOURS = {"sac": 5.5, "pqda": 6.5, "sgqn": 13, "sgqn_gmm": 10.5, "smg": 17,
 
 def config(preset: str, budget: str, batch: int, pool: int, steps: int, precision: str | None):
     overrides = [f"algo={preset}", f"budget={budget}", f"budget.batch_size={batch}", "budget.render_quality=fast", "buffer.prefetch=0",
-                 f"augment.pool_size={pool}", f"buffer.capacity={steps}"]
+                 f"augment.pool_size={pool}", f"buffer.capacity={steps}",
+                 f"budget.frames={8 * (steps + 8)}"]  # cartpole's repeat 8: room for the bench's rows on any budget
     overrides += [] if precision is None else [f"precision={precision}"]
     with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
         return compose("config", overrides=overrides)

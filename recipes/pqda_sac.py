@@ -13,6 +13,7 @@ A sweep runs it once per job through hydra's launchers: ``python recipes/pqda_sa
 from __future__ import annotations
 
 import functools
+import logging
 import math
 import sys
 import time
@@ -22,6 +23,7 @@ import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
+from tqdm.contrib.logging import logging_redirect_tqdm
 
 from torchrl_pqda.checkpoint import load_run, record_evaluation, save_run
 from torchrl_pqda.config_checks import check_run_dir, preflight, validate_config
@@ -139,7 +141,8 @@ def main(cfg: DictConfig) -> None:
     next_ckpt = (counters["frames"] // cfg.checkpoint.every_frames + 1) * cfg.checkpoint.every_frames
     checkpoint = functools.partial(save_run, run_dir, agent, plain_cfg, counters,
                                    buffer if cfg.checkpoint.save_buffer else None, prefetcher=batches)
-    with Preemption() as stop:  # SIGTERM, SIGUSR1/2, SIGINT: checkpoint at the next step, then exit
+    # SIGTERM, SIGUSR1/2, SIGINT: checkpoint at the next step, then exit; torchrl's log lines print above the bar
+    with Preemption() as stop, logging_redirect_tqdm(loggers=[logging.getLogger("torchrl")]):
         for batch in collector:
             batch[TRAJ_ID] += first_traj
             counters["trajectories"] = int(batch[TRAJ_ID].max()) + 1
