@@ -10,7 +10,7 @@ device: auto                # auto (cuda if available), cpu, cuda, cuda:1, ...
 precision: auto             # fp32 | bf16 | auto (bf16 where the hardware has it): the encoder in update, collection, eval
 threads: 1                  # torch CPU threads: 2 ran 1.7x slower than 1 on 2 cores (bench/update_speed.py); null: 1/core, or cores/n_jobs in a joblib sweep
 run_dir: runs/${algo.name}-${task.name}-s${seed}  # logs, checkpoint and buffer of this run
-resume: false               # continue the run saved in run_dir (checkpoint + replay buffer)
+resume: false               # continue the run saved in run_dir (checkpoint + replay buffer); auto: if it has one (a requeued job)
 
 env:
   task: ${task.name}        # dm_control "domain-task"

@@ -71,6 +71,8 @@ def evaluate_agent(cfg, agent, make_eval_env, logger, frames: int, run_dir: Path
 def main(cfg: DictConfig) -> None:
     validate_config(cfg)  # every field, before anything is built
     hold_run_dir(cfg.run_dir)  # one process per run_dir, claimed before anything is written
+    if cfg.resume == "auto":  # a requeued job continues its checkpoint; a first start starts
+        cfg.resume = (Path(cfg.run_dir) / "checkpoint.pt").is_file()
     restarted = restart_unsaved_run(cfg.run_dir)  # a run stopped before its first checkpoint starts again
     if restarted:
         print(f"run_dir {cfg.run_dir} held a run stopped before its first checkpoint: starting it again from "
@@ -185,6 +187,7 @@ def main(cfg: DictConfig) -> None:
     if stop.requested:
         print(f"{stop.requested}: stopped at {counters['frames']} frames with a checkpoint in {run_dir}; "
               f"resume=true continues it (exit {PREEMPTED_EXIT})")
+        stop.hand_on()  # a job scheduler's own handler (submitit's requeue), now that the checkpoint is saved
         sys.exit(PREEMPTED_EXIT)
     print(f"done: {counters['frames']} frames, {counters['updates']} updates, "
           f"last eval return {counters['last_eval']:.1f}; run dir {run_dir}")

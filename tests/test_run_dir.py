@@ -103,3 +103,33 @@ def test_a_missing_logger_extra_is_refused_before_the_run_folder_is_written(tmp_
     with pytest.raises(ConfigError, match=r"pip install 'torchrl-pqda\[wandb\]'"):
         validate_config(cfg)
     assert not (tmp_path / "run").exists()
+
+
+def test_a_signal_is_handed_on_to_the_schedulers_handler_after_the_checkpoint():
+    """submitit's job handler requeues on its preemption signal (SIGUSR2): the loop's handler must not swallow it."""
+    from torchrl_pqda.run_dir import Preemption
+
+    seen = []
+    before = signal.signal(signal.SIGUSR2, lambda signum, frame: seen.append(signum))
+    try:
+        with Preemption() as stop:
+            os.kill(os.getpid(), signal.SIGUSR2)
+            assert stop.requested == "SIGUSR2" and seen == []  # held while the checkpoint is saved
+        stop.hand_on()
+        assert seen == [signal.SIGUSR2]
+        with Preemption() as ctrl_c:
+            os.kill(os.getpid(), signal.SIGINT)
+        ctrl_c.hand_on()  # Python's own SIGINT handler is not called: no KeyboardInterrupt traceback
+        assert ctrl_c.requested == "SIGINT"
+    finally:
+        signal.signal(signal.SIGUSR2, before)
+
+
+@pytest.mark.slow
+def test_resume_auto_starts_a_new_run_and_continues_a_checkpointed_one(tmp_path):
+    """What a requeued SLURM job runs: the same command line, so resume=auto decides from the run_dir."""
+    run_dir = tmp_path / "run"
+    out, err = _recipe(run_dir, "resume=auto").communicate(timeout=300)
+    assert "done: 96 frames" in out.decode(), err.decode()[-2000:]
+    out, err = _recipe(run_dir, "resume=auto", "budget.frames=160").communicate(timeout=300)
+    assert "done: 160 frames" in out.decode(), err.decode()[-2000:]

@@ -150,6 +150,7 @@ def validate_config(cfg: Any) -> None:
     from torchrl_pqda.precision import PRECISIONS
 
     f = _Fields(cfg)
+    f.choice("resume", (False, True, "auto"))
     f.integer("seed", 0)
     f.integer("threads", 1, optional=True)
     f.choice("precision", PRECISIONS)

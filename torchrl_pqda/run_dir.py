@@ -8,7 +8,8 @@
   those files, instead of refusing both.
 - :class:`Preemption`: SIGTERM (SLURM / submitit before a time limit), SIGUSR1 / SIGUSR2 (requeue signals) and
   SIGINT (Ctrl-C) set a flag that the training loop reads at its next safe point (after a collected step): it
-  saves the usual checkpoint pair, prints one line and exits with :data:`PREEMPTED_EXIT`.
+  saves the usual checkpoint pair, prints one line, hands the signal on to the handler it had before (submitit's
+  requeue; with ``resume=auto`` the requeued job continues the checkpoint) and exits with :data:`PREEMPTED_EXIT`.
 """
 
 from __future__ import annotations
@@ -129,10 +130,13 @@ class Preemption:
         self.requested: str | None = None
         self._count = 0
         self._previous: dict[int, object] = {}
+        self._first: tuple[int, object] | None = None  # the first signal and the handler it had before
 
     def _handle(self, signum: int, frame) -> None:
         self._count += 1
-        self.requested = self.requested or signal.Signals(signum).name
+        if self.requested is None:
+            self.requested = signal.Signals(signum).name
+            self._first = (signum, self._previous.get(signum))
         if self._count >= 3:
             raise KeyboardInterrupt(f"{self.requested} received three times: stopping without a checkpoint")
 
@@ -147,3 +151,13 @@ class Preemption:
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)
         self._previous.clear()
+
+    def hand_on(self) -> None:
+        """Call the handler the first signal had before this one (a job scheduler's: submitit requeues the job on
+        its preemption signal, then exits), once the checkpoint is saved. Python's own handlers are not called
+        (Ctrl-C would print a traceback); a returning handler leaves the caller to exit."""
+        if self._first is None:
+            return
+        signum, handler = self._first
+        if callable(handler) and handler is not signal.default_int_handler:
+            handler(signum, None)

@@ -12,5 +12,5 @@ tasks_per_node: 1           # one process per job: the recipe is a single-proces
 mem_gb: 64                  # host RAM of a job (the replay buffer memmap lives here unless buffer.scratch_dir)
 partition: null             # your cluster's partition (null: its default)
 array_parallelism: 64       # jobs of the array running at once
-max_num_timeout: 0          # requeues after a timeout (resubmitted jobs need resume=true to continue)
+max_num_timeout: 0          # requeues after a timeout or preemption: set it with resume=auto (the requeued job continues its checkpoint)
 submitit_folder: ${hydra.sweep.dir}/.submitit/%j  # submitit's pickles and each job's stdout/stderr
