@@ -116,10 +116,10 @@ def test_sgqn_masks_with_the_current_critic_and_routes_each_term():
     keep = td["attribution_mask"].bool().repeat_interleave(3, dim=1)
     assert torch.equal(td["pixels_masked"][keep], td["pixels"][keep])
     assert (td["pixels_masked"][~keep] == td["pixels_masked"][~keep][0]).all()
-    assert "loss_paqc" in set(out.keys()) and "loss_attribution" not in set(out.keys())  # the prediction is stepped apart
+    assert "loss_q_orig" in set(out.keys()) and "loss_attribution" not in set(out.keys())  # the prediction is stepped apart
     decoder = list(a.auxiliaries["sgqn"].loss.prediction.decoder.parameters())
     assert {id(p) for p in [*decoder, *a.encoder.parameters()]} == stepped(a, "sgqn_optim")  # aux_optimizer's
-    r = routes(a, out, "loss_paqc", decoder)
+    r = routes(a, out, "loss_q_orig", decoder)
     assert r == {"convs": True, "encoder_head": True, "q": True, "actor": False, "method_heads": False}
     before = td["attribution_mask"].clone()
     r = routes(a, a.auxiliaries["sgqn"](td), "loss_attribution", decoder)

@@ -61,9 +61,9 @@ def test_smg_terms_stay_out_of_the_critic_objective_and_run_after_the_step():
     a, _ = agent(every=1, mask_warmup=0)
     td = batch()
     out = a.losses(td.clone(), update=1)
-    assert "loss_paqc" in out and not any(k in out for k in ("loss_recon", "loss_back", "loss_fore"))
+    assert "loss_q_orig" in out and not any(k in out for k in ("loss_recon", "loss_back", "loss_fore"))
     metrics = a.update(td)
-    assert {"loss_recon", "loss_mask", "loss_back", "loss_action", "loss_fore", "loss_paqc"} <= set(metrics)
+    assert {"loss_recon", "loss_mask", "loss_back", "loss_action", "loss_fore", "loss_q_orig"} <= set(metrics)
     # the views were written before the SAC step, from the learned mask
     assert td["smg_mask"].dtype == torch.float32 and td["smg_mask"].shape == (N, 3, S, S)
     chosen = td["pixels_smg"]

@@ -61,14 +61,15 @@ def test_q_orig_differs_from_paqc_exactly_by_the_action():
     td = batch()
     q_orig = make_loss(consistency="q_orig")
     out = q_orig(td.clone())
+    assert "loss_paqc" not in out  # the term logs under its own name
     expected = (q_heads(q_orig, td["feature"], td["action"]) - q_heads(q_orig, td["feature_aug"], td["action"]))
-    torch.testing.assert_close(out["loss_paqc"], expected.pow(2).mean())
+    torch.testing.assert_close(out["loss_q_orig"], expected.pow(2).mean())
     paqc = make_loss(consistency="paqc")  # same seed, same weights
-    assert not torch.allclose(paqc(td.clone())["loss_paqc"], out["loss_paqc"])
+    assert not torch.allclose(paqc(td.clone())["loss_paqc"], out["loss_q_orig"])
     # with a policy whose mean is the buffer action, the two coincide
     td2 = td.clone()
     td2["action"] = mu(paqc, td["feature_aug"])
-    torch.testing.assert_close(paqc(td2.clone())["loss_paqc"], q_orig(td2.clone())["loss_paqc"])
+    torch.testing.assert_close(paqc(td2.clone())["loss_paqc"], q_orig(td2.clone())["loss_q_orig"])
 
 
 @torch.no_grad()

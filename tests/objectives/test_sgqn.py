@@ -161,14 +161,14 @@ def test_consistency_is_sgqns_half_sum_of_mses():
     q = [q_head(loss, i, td["feature"], td["action"]) for i in (0, 1)]
     q_masked = [q_head(loss, i, td["feature_aug"], td["action"]) for i in (0, 1)]
     expected = 0.5 * (F.mse_loss(q[0], q_masked[0]) + F.mse_loss(q[1], q_masked[1]))  # SGSAC.update_critic
-    torch.testing.assert_close(out["loss_paqc"], expected)
+    torch.testing.assert_close(out["loss_q_orig"], expected)
 
 
 def test_consistency_route_reaches_the_critic_through_both_views_not_the_actor():
     loss, td = consistency_loss(), feature_batch()
     td["feature"].requires_grad_(True)
     td["feature_aug"].requires_grad_(True)
-    loss(td)["loss_paqc"].backward()
+    loss(td)["loss_q_orig"].backward()
     hit = lambda ps: any(p.grad is not None and p.grad.abs().sum() > 0 for p in ps)
     assert hit(loss.qvalue_network_params.values(True, True))
     assert not hit(loss.actor_network_params.values(True, True))

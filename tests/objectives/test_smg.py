@@ -248,7 +248,7 @@ def test_smg_q_consistency_is_q_orig_with_lambda_one():
             q.append(loss.qvalue_network.module(td["feature"], td["action"]))
             q_aug.append(loss.qvalue_network.module(td["feature_aug"], td["action"]))
     expected = 0.5 * (F.mse_loss(q_aug[0], q[0]) + F.mse_loss(q_aug[1], q[1]))
-    torch.testing.assert_close(out["loss_paqc"], expected)
+    torch.testing.assert_close(out["loss_q_orig"], expected)
 
 
 # ------------------------------------------------------------------------------------ attribution augmentation

@@ -48,7 +48,7 @@ def test_preset_collects_stores_and_updates(preset, tmp_path):
     assert ("pixels_aug" in written) == ("pixels_aug" in sample)
     assert all(sample[k].dtype == torch.uint8 for k in written)  # every augmented view is in the batch
     metrics = agent.update(sample)
-    expected = {"none": set(), "paqc": {"loss_paqc"}, "q_orig": {"loss_paqc"}, "svea": {"loss_svea"}}
+    expected = {"none": set(), "paqc": {"loss_paqc"}, "q_orig": {"loss_q_orig"}, "svea": {"loss_svea"}}
     method_terms = {"soda": {"loss_soda"}, "sgqn": {"loss_attribution"},
                     "smg": {"loss_recon", "loss_back", "loss_action", "loss_fore"}}  # SMG's mask term waits 1000
     expected = expected[cfg.agent.consistency] | method_terms.get(cfg.method.kind, set())

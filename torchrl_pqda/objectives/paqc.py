@@ -56,13 +56,15 @@ class PAQCLoss(PixelSACLoss):
         actor_network, qvalue_network: as for :class:`~torchrl.objectives.SACLoss` (actor and Q heads reading
             ``tensor_keys.observation``).
         consistency: which consistency term (see above).
-        lmbda: the weight ``lambda``; ``loss_paqc`` (or ``loss_svea``) is returned already multiplied by it,
+        lmbda: the weight ``lambda``; the term (``loss_paqc``, ``loss_q_orig`` or ``loss_svea``, named for its
+            consistency) is returned already multiplied by it,
             so that the sum of the ``loss_*`` entries is the full objective.
         detach_clean_q, detach_policy_action, reduce_heads, clean_action: see above.
         **kwargs: forwarded to ``SACLoss`` (``loss_function``, ``alpha_init``, ``num_qvalue_nets``,
             ``reduction``, ``scalar_output_mode``, ...).
 
-    The output holds ``loss_actor``, ``loss_qvalue``, ``loss_alpha``, ``loss_paqc`` (or ``loss_svea``), and the
+    The output holds ``loss_actor``, ``loss_qvalue``, ``loss_alpha``, the consistency term ``loss_<consistency>``
+    (``loss_paqc``, ``loss_q_orig``, ``loss_svea``), and the
     diagnostics ``alpha``, ``entropy``, ``q_mean`` (mean clean Q), ``q_aug_mean`` and ``q_gap`` (mean
     ``|Q(s, a) - Q(Aug(s), a*)|`` over heads and batch); with ``"paqc"`` also ``q_gap_view``
     (``|Q(s, mu(s)) - Q(Aug(s), mu(Aug(s)))|``: what the augmentation alone moves) and ``q_gap_action``
@@ -145,7 +147,7 @@ class PAQCLoss(PixelSACLoss):
         self.reduce_heads = reduce_heads
         self.clean_action = clean_action
         super().__init__(actor_network, qvalue_network, **kwargs)
-        extra = {"none": [], "svea": ["loss_svea"]}.get(consistency, ["loss_paqc"])
+        extra = [] if consistency == "none" else [f"loss_{consistency}"]  # each term logs under its own name
         diagnostics = ["q_mean"] + ([] if consistency == "none" else ["q_aug_mean", "q_gap"])
         if consistency == "paqc":
             diagnostics += ["q_gap_view", "q_gap_action"]
@@ -215,7 +217,7 @@ class PAQCLoss(PixelSACLoss):
 
     def qvalue_v2_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """``L_Q`` (TorchRL's SAC v2 critic loss, summed over the Q heads) and, from the same Q pass, the
-        consistency term (``loss_paqc`` or ``loss_svea``) and the Q diagnostics, returned in the metadata."""
+        consistency term (``loss_<consistency>``) and the Q diagnostics, returned in the metadata."""
         target = sac.td_target(self, tensordict)
         q, *views = self._q_values(tensordict)
         loss_qvalue = distance_loss(q, target.expand_as(q), loss_function=self.loss_function).sum(0)
@@ -244,7 +246,7 @@ class PAQCLoss(PixelSACLoss):
             gap = (q_ref - q_aug).pow(2).sum(0)
         else:  # eq. 5 (and eq. 4 for q_orig): the squared gap averaged over both Q heads
             gap = (q_ref - q_aug).pow(2).mean(0)
-        terms["loss_paqc"] = self.lmbda * sac.reduce(self, gap, tensordict)
+        terms[f"loss_{self.consistency}"] = self.lmbda * sac.reduce(self, gap, tensordict)
         return terms
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
