@@ -113,14 +113,14 @@ def test_a_signal_is_handed_on_to_the_schedulers_handler_after_the_checkpoint():
     before = signal.signal(signal.SIGUSR2, lambda signum, frame: seen.append(signum))
     try:
         with Preemption() as stop:
-            os.kill(os.getpid(), signal.SIGUSR2)
-            assert stop.requested == "SIGUSR2" and seen == []  # held while the checkpoint is saved
+            signal.raise_signal(signal.SIGUSR2)
+            assert stop.wait(timeout=10) == "SIGUSR2" and seen == []  # held while the checkpoint is saved
         stop.hand_on()
         assert seen == [signal.SIGUSR2]
         with Preemption() as ctrl_c:
-            os.kill(os.getpid(), signal.SIGINT)
+            signal.raise_signal(signal.SIGINT)
+            assert ctrl_c.wait(timeout=10) == "SIGINT"  # handled inside the block, never by Python's own
         ctrl_c.hand_on()  # Python's own SIGINT handler is not called: no KeyboardInterrupt traceback
-        assert ctrl_c.requested == "SIGINT"
     finally:
         signal.signal(signal.SIGUSR2, before)
 

@@ -117,10 +117,10 @@ class Preemption:
     the checkpoint is being saved does not interrupt the save; a third one raises ``KeyboardInterrupt``.
 
     Examples:
-        >>> import os, signal
+        >>> import signal
         >>> with Preemption() as stop:
-        ...     os.kill(os.getpid(), signal.SIGUSR1)
-        ...     stop.requested
+        ...     signal.raise_signal(signal.SIGUSR1)
+        ...     stop.wait(timeout=5)
         'SIGUSR1'
     """
 
@@ -151,6 +151,14 @@ class Preemption:
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)
         self._previous.clear()
+
+    def wait(self, timeout: float) -> str | None:
+        """Wait up to ``timeout`` seconds for a signal to be handled (Python runs handlers between bytecodes of the
+        main thread, so a signal just sent may not have been seen yet); returns :attr:`requested`."""
+        end = time.monotonic() + timeout
+        while self.requested is None and time.monotonic() < end:
+            time.sleep(0.01)
+        return self.requested
 
     def hand_on(self) -> None:
         """Call the handler the first signal had before this one (a job scheduler's: submitit requeues the job on
