@@ -111,6 +111,7 @@ def test_a_signal_is_handed_on_to_the_schedulers_handler_after_the_checkpoint():
 
     seen = []
     before = signal.signal(signal.SIGUSR2, lambda signum, frame: seen.append(signum))
+    before_int = signal.signal(signal.SIGINT, lambda signum, frame: seen.append(signum))  # as torchrl's cleanup is
     try:
         with Preemption() as stop:
             signal.raise_signal(signal.SIGUSR2)
@@ -120,9 +121,11 @@ def test_a_signal_is_handed_on_to_the_schedulers_handler_after_the_checkpoint():
         with Preemption() as ctrl_c:
             signal.raise_signal(signal.SIGINT)
             assert ctrl_c.wait(timeout=10) == "SIGINT"  # handled inside the block, never by Python's own
-        ctrl_c.hand_on()  # Python's own SIGINT handler is not called: no KeyboardInterrupt traceback
+        ctrl_c.hand_on()  # SIGINT's previous handler is never called: it would end the process
+        assert seen == [signal.SIGUSR2]
     finally:
         signal.signal(signal.SIGUSR2, before)
+        signal.signal(signal.SIGINT, before_int)
 
 
 @pytest.mark.slow

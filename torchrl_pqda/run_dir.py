@@ -8,8 +8,9 @@
   those files, instead of refusing both.
 - :class:`Preemption`: SIGTERM (SLURM / submitit before a time limit), SIGUSR1 / SIGUSR2 (requeue signals) and
   SIGINT (Ctrl-C) set a flag that the training loop reads at its next safe point (after a collected step): it
-  saves the usual checkpoint pair, prints one line, hands the signal on to the handler it had before (submitit's
-  requeue; with ``resume=auto`` the requeued job continues the checkpoint) and exits with :data:`PREEMPTED_EXIT`.
+  saves the usual checkpoint pair, prints one line, hands a requeue signal (SIGUSR1/2) on to the handler it had
+  before (submitit's requeue; with ``resume=auto`` the requeued job continues the checkpoint) and exits with
+  :data:`PREEMPTED_EXIT`.
 """
 
 from __future__ import annotations
@@ -161,11 +162,14 @@ class Preemption:
         return self.requested
 
     def hand_on(self) -> None:
-        """Call the handler the first signal had before this one (a job scheduler's: submitit requeues the job on
-        its preemption signal, then exits), once the checkpoint is saved. Python's own handlers are not called
-        (Ctrl-C would print a traceback); a returning handler leaves the caller to exit."""
+        """For a requeue signal (SIGUSR1, SIGUSR2), call the handler it had before (a job scheduler's: submitit
+        requeues the job on its preemption signal, then exits), once the checkpoint is saved. SIGTERM and SIGINT are
+        never handed on: their previous handlers end the process (Python's raises ``KeyboardInterrupt``; torchrl's
+        memmap cleanup re-raises the signal), which would turn the saved, resumable stop into a crash. A returning
+        handler leaves the caller to exit."""
         if self._first is None:
             return
         signum, handler = self._first
-        if callable(handler) and handler is not signal.default_int_handler:
+        requeue = {getattr(signal, name) for name in ("SIGUSR1", "SIGUSR2") if hasattr(signal, name)}
+        if signum in requeue and callable(handler):
             handler(signum, None)
