@@ -12,8 +12,10 @@ seed and actions. Writes ``<out>.md`` and ``<out>.json``.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
+from pathlib import Path
 
 import torch
 from _timing import write_results  # bench/_timing.py, beside this script
@@ -36,6 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     root = args.dmcgb_root or find_root()
+    shown = root if root is None or not Path(root).is_absolute() else os.path.relpath(root, Path(__file__).parents[1])
     sources = EvalSources.from_paths(root)
     looks = [m for m in args.looks.split(",") if m]
     rows = []
@@ -49,14 +52,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{path}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     views = [k.removeprefix("ratio_") for k in rows[0] if k.startswith("ratio_")]
     header = "| policy | " + " | ".join(views) + " |"
-    lines = [f"Invariance probe, {args.steps} agent steps, data root {root}: feature ratio (action gap)", "",
+    lines = [f"Invariance probe, {args.steps} agent steps, data root {shown}: feature ratio (action gap)", "",
              header, "|---|" + "---|" * len(views)]
     for r in rows:
         cells = [f"{r[f'ratio_{v}']:.2f} ({r[f'action_gap_{v}']:.2f})" if f"ratio_{v}" in r else "-" for v in views]
         lines.append(f"| {r['preset']}-s{r['seed']} | " + " | ".join(cells) + " |")
     command = f"python bench/invariance_probe.py {' '.join(args.policies)} --looks {args.looks} --steps {args.steps}"
     lines += ["", f"    {command} --out {args.out}"]
-    write_results(args.out, {"root": str(root), "looks": looks, "steps": args.steps, "rows": rows}, lines)
+    write_results(args.out, {"root": str(shown), "looks": looks, "steps": args.steps, "rows": rows}, lines)
     return 0
 
 
