@@ -29,7 +29,7 @@ import torch
 from _timing import env_prefix, write_results  # bench/_timing.py, beside this script
 from hydra import compose, initialize_config_dir
 
-from torchrl_pqda.factories import make_agent, make_collector, make_train_env
+from torchrl_pqda.runner.factories import make_agent, make_collector, make_train_env
 
 ROOT = Path(__file__).resolve().parents[1]
 _TICK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100

@@ -24,7 +24,7 @@ from _timing import write_results  # bench/_timing.py, beside this script
 
 from torchrl_pqda.envs import make_env
 from torchrl_pqda.envs.looks import modes_from_arg
-from torchrl_pqda.eval_sources import EvalSources
+from torchrl_pqda.evaluation.sources import EvalSources
 
 
 def time_steps(env, steps: int) -> float:

@@ -26,11 +26,11 @@ import torch
 from _timing import env_prefix, write_results  # bench/_timing.py, beside this script
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from torchrl_pqda.checkpoint import load_policy
 from torchrl_pqda.data.dmcgb import find_root
 from torchrl_pqda.envs.looks import CVDMC_MODES, DMCGB_MODES, modes_from_arg
-from torchrl_pqda.eval_sources import EvalSources
 from torchrl_pqda.evaluation import TEST_SEED_OFFSET, mode_env_factory
+from torchrl_pqda.evaluation.sources import EvalSources
+from torchrl_pqda.runner.checkpoint import load_policy
 
 
 def _timed(fn):

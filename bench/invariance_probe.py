@@ -1,4 +1,4 @@
-"""The invariance probe (``torchrl_pqda/probe.py``) of published policies or checkpoints: one table row each.
+"""The invariance probe (``torchrl_pqda/evaluation/probe.py``) of published policies or checkpoints: one table row each.
 
 For every policy: the feature distance between the same states in the training look and in a changed view, over
 the distance between two different clean states (0: the change is invisible to the encoder), and the mean
@@ -20,11 +20,11 @@ from pathlib import Path
 import torch
 from _timing import write_results  # bench/_timing.py, beside this script
 
-from torchrl_pqda.checkpoint import load_policy
 from torchrl_pqda.data.dmcgb import find_root
-from torchrl_pqda.eval_sources import EvalSources
 from torchrl_pqda.evaluation import mode_env_factory
-from torchrl_pqda.probe import make_probe
+from torchrl_pqda.evaluation.probe import make_probe
+from torchrl_pqda.evaluation.sources import EvalSources
+from torchrl_pqda.runner.checkpoint import load_policy
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -31,8 +31,8 @@ from _timing import env_prefix, time_round_robin, write_results  # bench/_timing
 from hydra import compose, initialize_config_dir
 
 from torchrl_pqda.data.replay import select_stored
-from torchrl_pqda.factories import make_agent, make_buffer, make_train_env
 from torchrl_pqda.objectives.sgqn import SGQNAttributionLoss
+from torchrl_pqda.runner.factories import make_agent, make_buffer, make_train_env
 
 ROOT = Path(__file__).resolve().parents[1]
 PRESETS = ("sac", "drq", "svea", "pqda", "srm", "soda", "sgqn", "sgqn_paqc", "sgqn_gmm", "smg", "smg_paqc", "smg_gmm")

@@ -36,8 +36,8 @@ from hydra import compose, initialize_config_dir
 from torchrl.collectors import Collector
 
 from torchrl_pqda.data.replay import select_stored
-from torchrl_pqda.factories import make_agent, make_buffer, make_train_env
 from torchrl_pqda.modules import PixelEncoder
+from torchrl_pqda.runner.factories import make_agent, make_buffer, make_train_env
 
 SETTINGS = {"fp32": ("fp32", False), "fp32 channels-last": ("fp32", True), "fp32 other samples": ("fp32", False),
             "bf16": ("bf16", True)}

@@ -7,9 +7,9 @@ throwaway venv, from the repository root:
     python3 -m venv /tmp/rly-venv && /tmp/rly-venv/bin/pip install rliable "pandas<3"
     /tmp/rly-venv/bin/python bench/rliable_agreement.py --out results/aggregate/rliable_agreement.json
 
-``torchrl_pqda/aggregate.py`` is loaded from its file (it needs numpy only), so that venv needs no torch.
+``torchrl_pqda/evaluation/aggregate.py`` is loaded from its file (it needs numpy only), so that venv needs no torch.
 The point estimates must agree exactly; the intervals differ by Monte Carlo error only (both 50000 replicates,
-different random streams). ``tests/test_aggregate.py`` checks our intervals against the numbers written here.
+different random streams). ``tests/evaluation/test_aggregate.py`` checks our intervals against the numbers written here.
 """
 
 from __future__ import annotations

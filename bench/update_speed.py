@@ -116,7 +116,7 @@ def pipeline(algo: str, setting: dict, warm: int, device: torch.device):
     from torchrl.collectors import Collector
 
     from torchrl_pqda.data.replay import select_stored
-    from torchrl_pqda.factories import make_agent, make_buffer, make_train_env
+    from torchrl_pqda.runner.factories import make_agent, make_buffer, make_train_env
 
     root = Path(__file__).resolve().parents[1]
     with initialize_config_dir(str(root / "configs"), version_base="1.3"):

@@ -187,7 +187,7 @@ eval:
   video_hard_dir: null      # clip folder of video_hard (overrides <dmcgb_root>/video_hard)
   color_dir: null           # folder with color_easy.pt / color_hard.pt (overrides the root; null: root's or noise model)
   save_video: false         # write an mp4 of the first eval episode
-  probe_steps: 100          # invariance probe at each eval (torchrl_pqda/probe.py): agent steps of its rollout; 0: off
+  probe_steps: 100          # invariance probe at each eval (torchrl_pqda/evaluation/probe.py): agent steps of its rollout; 0: off
 
 logger:
   backend: csv              # csv | tensorboard | wandb (offline unless WANDB_MODE is set)

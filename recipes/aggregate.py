@@ -13,7 +13,7 @@ Each path is searched recursively for
 
 Per-seed scores first (the mean over a seed's evaluation episodes, or its curve's value), then over seeds:
 DMControl-GB's mean ± std and rliable's interquartile mean with a stratified-bootstrap 95 % interval
-(``torchrl_pqda.aggregate``); with several tasks, a row ``all`` pools them (runs resampled within each task).
+(``torchrl_pqda.evaluation.aggregate``); with several tasks, a row ``all`` pools them (runs resampled within each task).
 
 Writes under ``--out``: ``summary.md`` (the command and the tables), ``final.csv`` (the tables' numbers),
 ``curves.csv`` (per task, preset, mode and frame count over seeds), ``curves.png`` (mean over seeds with a band,
@@ -30,9 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
-from torchrl_pqda.aggregate import DEFAULT_REPS, markdown_table, seed_scores, summarise
-from torchrl_pqda.eval_sources import sources_table
-from torchrl_pqda.run_logs import (
+from torchrl_pqda.evaluation.aggregate import DEFAULT_REPS, markdown_table, seed_scores, summarise
+from torchrl_pqda.evaluation.sources import sources_table
+from torchrl_pqda.runner.run_logs import (
     find_episode_files,
     read_episodes,
     read_eval_points,

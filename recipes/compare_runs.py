@@ -18,7 +18,7 @@ import csv
 import sys
 from pathlib import Path
 
-from torchrl_pqda.run_logs import read_run_info, read_scalars
+from torchrl_pqda.runner.run_logs import read_run_info, read_scalars
 
 
 def load(run_dirs: list[str]) -> dict[str, dict[str, list[tuple[int, float]]]]:

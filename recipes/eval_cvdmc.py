@@ -28,7 +28,6 @@ from pathlib import Path
 from tqdm import tqdm
 
 from torchrl_pqda.envs.looks import CVDMC_MODES, DMCGB_MODES, modes_from_arg
-from torchrl_pqda.eval_sources import EvalSources, check_disjoint, sources_table, training_frames
 from torchrl_pqda.evaluation import (
     TEST_SEED_OFFSET,
     bar_chart,
@@ -38,6 +37,7 @@ from torchrl_pqda.evaluation import (
     summarise,
     write_csv,
 )
+from torchrl_pqda.evaluation.sources import EvalSources, check_disjoint, sources_table, training_frames
 
 DEFAULT_MODES = ",".join(("train", *DMCGB_MODES, *CVDMC_MODES))
 
@@ -63,7 +63,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     args = p.parse_args(argv)
     command = "python recipes/eval_cvdmc.py " + " ".join(sys.argv[1:] if argv is None else argv)
 
-    from torchrl_pqda.checkpoint import load_policy
+    from torchrl_pqda.runner.checkpoint import load_policy
 
     sources = EvalSources.from_paths(args.dmcgb_root, video_easy_dir=args.video_easy_dir,
                                      video_hard_dir=args.video_hard_dir, color_dir=args.color_dir)

@@ -17,8 +17,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from torchrl_pqda.checkpoint import CHECKPOINT, read_checkpoint
 from torchrl_pqda.policy_export import MAX_BYTES, export_policy, update_manifest
+from torchrl_pqda.runner.checkpoint import CHECKPOINT, read_checkpoint
 
 
 def main(argv: list[str] | None = None) -> list[dict]:

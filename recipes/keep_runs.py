@@ -28,7 +28,7 @@ import shutil
 from datetime import datetime
 from pathlib import Path
 
-from torchrl_pqda.run_logs import find_config, is_finished
+from torchrl_pqda.runner.run_logs import find_config, is_finished
 
 BAR = re.compile(r"^.*?\d+/\d+ \[[\d:]+<[^\]]*\]")  # a tqdm bar: "pqda: 1%| | 1234/100000 [01:23<45:06, ...]"
 STAMP = re.compile(r"^(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ) (start|finished|stopped)", re.MULTILINE)

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from torchrl_pqda.run_logs import find_config, read_eval_points, read_scalars
+from torchrl_pqda.runner.run_logs import find_config, read_eval_points, read_scalars
 
 #: train scalars compared by their mean over the logged updates: the clean-vs-augmented Q gap and the mean Q
 TRAIN_SCALARS = ("q_gap", "q_mean")

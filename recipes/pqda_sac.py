@@ -25,13 +25,17 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
-from torchrl_pqda.checkpoint import load_run, record_evaluation, save_run
-from torchrl_pqda.config_checks import check_run_dir, preflight, validate_config
 from torchrl_pqda.data.replay import select_stored
-from torchrl_pqda.divergence import FiniteActions, check_policy, check_update
-from torchrl_pqda.eval_sources import EvalSources, check_disjoint, training_frames
 from torchrl_pqda.evaluation import evaluate, mode_env_factory, summarise
-from torchrl_pqda.factories import (
+from torchrl_pqda.evaluation.mask_quality import MaskMonitor
+from torchrl_pqda.evaluation.probe import make_probe
+from torchrl_pqda.evaluation.sources import EvalSources, check_disjoint, training_frames
+from torchrl_pqda.keys import TRAJ_ID
+from torchrl_pqda.runner.checkpoint import load_run, record_evaluation, save_run
+from torchrl_pqda.runner.config_checks import check_run_dir, preflight, validate_config
+from torchrl_pqda.runner.counters import RunCounters
+from torchrl_pqda.runner.divergence import FiniteActions, check_policy, check_update
+from torchrl_pqda.runner.factories import (
     make_agent,
     make_buffer,
     make_collector,
@@ -39,13 +43,10 @@ from torchrl_pqda.factories import (
     make_train_env,
     resolve_device,
 )
-from torchrl_pqda.keys import TRAJ_ID
-from torchrl_pqda.mask_quality import MaskMonitor
-from torchrl_pqda.probe import make_probe
-from torchrl_pqda.run_dir import PREEMPTED_EXIT, Preemption, hold_run_dir, restart_unsaved_run
-from torchrl_pqda.run_logs import read_scalars, truncate_csv_logs
-from torchrl_pqda.sweep import claim_run_dir, current_job, threads_per_job
-from torchrl_pqda.training import log_video_file, make_logger, metrics_mean, record_video
+from torchrl_pqda.runner.reporting import log_video_file, make_logger, metrics_mean, record_video
+from torchrl_pqda.runner.run_dir import PREEMPTED_EXIT, Preemption, hold_run_dir, restart_unsaved_run
+from torchrl_pqda.runner.run_logs import read_scalars, truncate_csv_logs
+from torchrl_pqda.runner.sweep import claim_run_dir, current_job, threads_per_job
 
 
 def evaluate_agent(cfg, agent, make_eval_env, logger, frames: int, run_dir: Path, probe=None) -> float:
@@ -106,14 +107,12 @@ def main(cfg: DictConfig) -> None:
         if getattr(t, "background", None) is not None:
             print(f"{type(t).__name__}: background {t.background!r}")
     batches = make_prefetcher(cfg, buffer)  # same seed, same batches, prefetched or not
-    # evaluated: frames of the last finished evaluation (the checkpoint of a frame is saved before its eval)
-    counters = {"frames": 0, "updates": 0, "evaluated": 0, "last_eval": float("nan")}
+    counters = RunCounters()
     if cfg.resume:
         counters = load_run(run_dir, agent, buffer, cfg=plain_cfg, prefetcher=batches)
-        counters.setdefault("evaluated", counters["frames"])  # runs saved before the field evaluated first
-        truncate_csv_logs(run_dir, counters["frames"], counters["evaluated"])  # what a killed run logged after
+        truncate_csv_logs(run_dir, counters.frames, counters.evaluated)  # what a killed run logged after
         logged = read_scalars(run_dir, "eval").get("return_train")  # the checkpoint precedes its frame's eval
-        counters["last_eval"] = logged[-1][1] if logged else counters["last_eval"]
+        counters.last_eval = logged[-1][1] if logged else counters.last_eval
     logger = make_logger(cfg.logger.backend, run_dir, cfg.logger.project, plain_cfg,
                          group=f"{cfg.algo.name}-{cfg.env.task}")
     repeat, total = cfg.env.action_repeat, cfg.collect.frames
@@ -122,60 +121,60 @@ def main(cfg: DictConfig) -> None:
     masks = MaskMonitor(report_env if cfg.mask.kind != "none" else None, cfg.mask.report_every, cfg.mask.report_steps)
 
     def evaluate_if_due() -> None:  # a period boundary passed since the last evaluation, or the budget's end
-        frames, every, done = counters["frames"], cfg.eval.every_frames, counters["evaluated"]
-        if frames // every > done // every or (frames >= total and done < frames):
-            counters["last_eval"] = evaluate_agent(cfg, agent, make_eval_env, logger, frames, run_dir, probe)
-            counters["evaluated"] = frames
+        if counters.eval_due(cfg.eval.every_frames, total):
+            frames = counters.frames
+            counters.last_eval = evaluate_agent(cfg, agent, make_eval_env, logger, frames, run_dir, probe)
+            counters.evaluated = frames
             record_evaluation(run_dir, frames)
             masks.evaluated(logger, agent.policy, frames)  # mask/fraction_collected, a mask report every N
 
     evaluate_if_due()  # an evaluation a killed run had not finished
-    steps_left = max(total - counters["frames"], 0) // repeat
+    steps_left = max(total - counters.frames, 0) // repeat
     # a NaN action stops the run; the update count it reports is shared with collector worker processes
     policy = FiniteActions(agent.policy, functools.partial(int, agent.num_updates.share_memory_()))
     collector = make_collector(  # collect.workers processes (1: this one); frames here are agent steps
         cfg, policy, env=env, device=device, total_frames=steps_left,
-        init_random_frames=max(cfg.collect.seed_frames - counters["frames"], 0) // repeat,
+        init_random_frames=max(cfg.collect.seed_frames - counters.frames, 0) // repeat,
     ) if steps_left else []
-    first_traj = counters.get("trajectories", 0)  # a resumed run's collector numbers its trajectories from 0
-    bar = tqdm(total=total, initial=counters["frames"], unit="frame", desc=cfg.algo.name)
-    history, t0, start_frames, updates_due = [], time.time(), counters["frames"], 0.0
-    next_ckpt = (counters["frames"] // cfg.checkpoint.every_frames + 1) * cfg.checkpoint.every_frames
+    first_traj = counters.trajectories  # a resumed run's collector numbers its trajectories from 0
+    bar = tqdm(total=total, initial=counters.frames, unit="frame", desc=cfg.algo.name)
+    history, t0, start_frames, updates_due = [], time.time(), counters.frames, 0.0
+    next_ckpt = (counters.frames // cfg.checkpoint.every_frames + 1) * cfg.checkpoint.every_frames
     checkpoint = functools.partial(save_run, run_dir, agent, plain_cfg, counters,
                                    buffer if cfg.checkpoint.save_buffer else None, prefetcher=batches)
     # SIGTERM, SIGUSR1/2, SIGINT: checkpoint at the next step, then exit; torchrl's log lines print above the bar
     with Preemption() as stop, logging_redirect_tqdm(loggers=[logging.getLogger("torchrl")]):
         for batch in collector:
             batch[TRAJ_ID] += first_traj
-            counters["trajectories"] = int(batch[TRAJ_ID].max()) + 1
+            counters.trajectories = int(batch[TRAJ_ID].max()) + 1
             batches.extend(select_stored(batch).cpu())
             masks.collected(batch)
-            counters["frames"] += batch.numel() * repeat
+            counters.frames += batch.numel() * repeat
             for ep_return in batch["next", "episode_reward"][batch["next", "done"]].tolist():
-                logger.log_scalar("train/episode_return", ep_return, step=counters["frames"])
-            if counters["frames"] >= cfg.collect.seed_frames:
-                if counters["updates"] == 0:  # the seed phase is over: DMC-GB runs a burst of updates at once
+                logger.log_scalar("train/episode_return", ep_return, step=counters.frames)
+            if counters.frames >= cfg.collect.seed_frames:
+                if counters.updates == 0:  # the seed phase is over: DMC-GB runs a burst of updates at once
                     updates_due += cfg.collect.burst_updates
                 updates_due += cfg.collect.utd * batch.numel()
                 while updates_due >= 1:
                     history.append(agent.update(batches.sample().to(device)))
-                    counters["updates"] += 1
-                    check_update(history[-1], counters["updates"], cfg.checks.max_abs_loss)  # NaN, diverged: stop
+                    counters.updates += 1
+                    check_update(history[-1], counters.updates, cfg.checks.max_abs_loss)  # NaN, diverged: stop
                     updates_due -= 1
-                    if counters["updates"] % cfg.logger.log_every == 0:
+                    if counters.updates % cfg.logger.log_every == 0:
                         for k, v in metrics_mean(history).items():
-                            logger.log_scalar(f"train/{k}", v, step=counters["frames"])
+                            logger.log_scalar(f"train/{k}", v, step=counters.frames)
                         history = []
             collector.update_policy_weights_()
-            if counters["frames"] >= next_ckpt or counters["frames"] >= total:
+            if counters.frames >= next_ckpt or counters.frames >= total:
                 check_policy(policy, batch["next"])  # no checkpoint of weights whose actions overflow
                 checkpoint()
                 next_ckpt += cfg.checkpoint.every_frames
             evaluate_if_due()
             bar.update(batch.numel() * repeat)
-            last = counters["last_eval"]
-            bar.set_postfix(fps=f"{(counters['frames'] - start_frames) / (time.time() - t0):.0f}",
-                            eval="-" if math.isnan(last) else f"{last:.1f}", updates=counters["updates"])
+            last = counters.last_eval
+            bar.set_postfix(fps=f"{(counters.frames - start_frames) / (time.time() - t0):.0f}",
+                            eval="-" if math.isnan(last) else f"{last:.1f}", updates=counters.updates)
             if stop.requested:  # a safe point: the step is stored, its updates done
                 checkpoint()
                 break
@@ -185,12 +184,12 @@ def main(cfg: DictConfig) -> None:
         collector.shutdown()
     logger.close()  # finishes a wandb run: the next job of a sweep may start in this process
     if stop.requested:
-        print(f"{stop.requested}: stopped at {counters['frames']} frames with a checkpoint in {run_dir}; "
+        print(f"{stop.requested}: stopped at {counters.frames} frames with a checkpoint in {run_dir}; "
               f"resume=true continues it (exit {PREEMPTED_EXIT})")
         stop.hand_on()  # a job scheduler's own handler (submitit's requeue), now that the checkpoint is saved
         sys.exit(PREEMPTED_EXIT)
-    print(f"done: {counters['frames']} frames, {counters['updates']} updates, "
-          f"last eval return {counters['last_eval']:.1f}; run dir {run_dir}")
+    print(f"done: {counters.frames} frames, {counters.updates} updates, "
+          f"last eval return {counters.last_eval:.1f}; run dir {run_dir}")
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ import torch
 
 from torchrl_pqda.envs import LOOKS, make_env
 from torchrl_pqda.envs.looks import MODES, modes_from_arg
-from torchrl_pqda.eval_sources import EvalSources
+from torchrl_pqda.evaluation.sources import EvalSources
 
 
 def frame_for(task: str, mode: str, seed: int, steps: int, size: int, sources: EvalSources) -> np.ndarray:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from torchrl_pqda.run_logs import read_scalars
+from torchrl_pqda.runner.run_logs import read_scalars
 
 
 def table(runs: list[Path], frames: list[int]) -> list[str]:

@@ -1,4 +1,4 @@
-"""The package's layout rules (issue 10): networks do not import losses, the agent or the recipe helpers; no
+"""The package's layout rules: networks do not import losses, the agent or the recipe helpers; no
 module imports another module's private names."""
 
 import ast
@@ -19,8 +19,8 @@ def imports(path: Path) -> list[tuple[str, list[str]]]:
 
 
 def test_networks_import_no_losses_agents_or_recipe_helpers():
-    banned = ("torchrl_pqda.objectives", "torchrl_pqda.agents", "torchrl_pqda.factories", "torchrl_pqda.training",
-              "torchrl_pqda.checkpoint", "torchrl_pqda.evaluation")
+    banned = ("torchrl_pqda.objectives", "torchrl_pqda.agents", "torchrl_pqda.runner.factories", "torchrl_pqda.runner.reporting",
+              "torchrl_pqda.runner.checkpoint", "torchrl_pqda.evaluation")
     for path in (PACKAGE / "modules").rglob("*.py"):
         for module, _ in imports(path):
             assert not module.startswith(banned), f"{path.relative_to(PACKAGE)} imports {module}"
@@ -42,3 +42,17 @@ def test_no_module_imports_another_modules_private_names():
 def test_no_package_file_over_400_lines():
     long = {str(p.relative_to(PACKAGE)): n for p in PACKAGE.rglob("*.py") if (n := len(p.read_text().splitlines())) > 400}
     assert not long, f"over 400 lines: {long}"
+
+
+def test_components_never_import_the_run_layer_or_evaluation():
+    """The floors: components (envs, data, media, modules, transforms, objectives, agents) import neither the run
+    layer (``runner/``) nor ``evaluation/``; the run layer does not import ``evaluation/`` (evaluation builds on
+    the runner's factories, never the other way round)."""
+    components = ("envs", "data", "media", "modules", "transforms", "objectives", "agents")
+    rules = {name: ("torchrl_pqda.runner", "torchrl_pqda.evaluation", "torchrl_pqda.policy_export")
+             for name in components}
+    rules["runner"] = ("torchrl_pqda.evaluation", "torchrl_pqda.policy_export")
+    for folder, banned in rules.items():
+        for path in (PACKAGE / folder).rglob("*.py"):
+            for module, _ in imports(path):
+                assert not module.startswith(banned), f"{path.relative_to(PACKAGE)} imports {module}"

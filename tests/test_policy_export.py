@@ -13,8 +13,8 @@ from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_pqda.agents import PixelSAC, SACConfig
-from torchrl_pqda.checkpoint import load_agent, load_policy, save_agent_checkpoint, spec_from_bounds
 from torchrl_pqda.policy_export import export_policy, update_manifest
+from torchrl_pqda.runner.checkpoint import load_agent, load_policy, save_agent_checkpoint, spec_from_bounds
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_CFG = {"task": "cartpole-swingup", "frame_stack": 2, "action_repeat": 8, "image_size": 32,

@@ -166,8 +166,8 @@ def test_bf16_update_keeps_fp32_master_weights_and_optimiser_states_and_tracks_f
 
 
 def test_eval_under_bf16_and_checkpoint_precision_override(tmp_path):
-    from torchrl_pqda.checkpoint import load_policy, save_agent_checkpoint
     from torchrl_pqda.evaluation import evaluate, mode_env_factory
+    from torchrl_pqda.runner.checkpoint import load_policy, save_agent_checkpoint
 
     env_cfg = {"task": "cartpole-swingup", "frame_stack": 3, "action_repeat": 8, "image_size": 84,
                "render_quality": "fast"}
@@ -185,7 +185,7 @@ def test_eval_under_bf16_and_checkpoint_precision_override(tmp_path):
 def test_the_config_precision_reaches_the_encoder():
     from hydra import compose, initialize_config_dir
 
-    from torchrl_pqda.factories import make_agent, make_train_env
+    from torchrl_pqda.runner.factories import make_agent, make_train_env
 
     root = __import__("pathlib").Path(__file__).resolve().parents[1]
     with initialize_config_dir(str(root / "configs"), version_base="1.3"):

@@ -1,7 +1,7 @@
 """Exported policies: a run's encoder and actor alone, in a file small enough to publish, with a manifest.
 
 :func:`export_policy` reads a run checkpoint (or any agent checkpoint) and writes what
-:func:`~torchrl_pqda.checkpoint.load_policy` needs to rebuild the policy that drove the agent (``"pixels"`` ->
+:func:`~torchrl_pqda.runner.checkpoint.load_policy` needs to rebuild the policy that drove the agent (``"pixels"`` ->
 ``"action"``): the training config, the action bounds, the input shape and the policy's weights. Nothing a
 resume needs goes in: no critic, no target networks, no temperature, no optimiser, no replay buffer. Only the
 weights the policy's forward reads are kept (an actor with its own projection never reads the encoder's
@@ -29,8 +29,8 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from torchrl_pqda.checkpoint import CHECKPOINT, POLICY_FORMAT, load_agent, load_policy, read_checkpoint
-from torchrl_pqda.code_version import code_version
+from torchrl_pqda.runner.checkpoint import CHECKPOINT, POLICY_FORMAT, load_agent, load_policy, read_checkpoint
+from torchrl_pqda.runner.code_version import code_version
 
 __all__ = ["MAX_BYTES", "export_policy", "policy_manifest", "read_weights", "update_manifest"]
 
@@ -84,7 +84,7 @@ def policy_manifest(ckpt: dict, source: Path, *, commit: str | None = None, last
     """Where a policy comes from, read from its checkpoint and the run's logs beside it.
 
     Args:
-        ckpt: the checkpoint (:func:`~torchrl_pqda.checkpoint.read_checkpoint`).
+        ckpt: the checkpoint (:func:`~torchrl_pqda.runner.checkpoint.read_checkpoint`).
         source: its path; its folder is the run dir whose csv logs give the final returns.
         commit: the commit that trained the run, when the caller knows it better than the checkpoint.
         last_episodes: training episodes averaged for ``final_train_return["train_episodes"]``.
@@ -137,7 +137,7 @@ def export_policy(source: str | os.PathLike, out: str | os.PathLike, *, dtype: s
         >>> import tempfile
         >>> from pathlib import Path
         >>> from torchrl_pqda.agents import PixelSAC, SACConfig
-        >>> from torchrl_pqda.checkpoint import save_agent_checkpoint, spec_from_bounds
+        >>> from torchrl_pqda.runner.checkpoint import save_agent_checkpoint, spec_from_bounds
         >>> agent = PixelSAC(spec_from_bounds([-1.0], [1.0]), in_channels=6, image_size=32,
         ...                  config=SACConfig(encoder_layers=1, num_filters=4, feature_dim=8, hidden_dim=16))
         >>> folder = Path(tempfile.mkdtemp())

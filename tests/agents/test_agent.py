@@ -6,8 +6,8 @@ from tensordict import TensorDict
 from torchrl.data import Bounded
 
 from torchrl_pqda.agents import AuxiliaryLoss, PixelSAC, SACConfig
-from torchrl_pqda.checkpoint import load_agent, load_policy, save_agent_checkpoint
 from torchrl_pqda.modules import PixelEncoder
+from torchrl_pqda.runner.checkpoint import load_agent, load_policy, save_agent_checkpoint
 
 SPEC = Bounded(-1, 1, shape=(2,))
 
@@ -170,12 +170,13 @@ def test_auxiliary_sharing_agent_modules_and_bad_names():
 
 
 def test_auxiliary_state_round_trips_through_a_run_checkpoint(tmp_path):
-    from torchrl_pqda.checkpoint import load_run, save_run
+    from torchrl_pqda.runner.checkpoint import load_run, save_run
+    from torchrl_pqda.runner.counters import RunCounters
 
     views = {"pixels": "feature", "pixels_aug": "feature_aug"}
     agent = PixelSAC(SPEC, 9, 84, SACConfig(hidden_dim=32, views=views), auxiliaries={"decoder": FeatureDecoder()})
     agent.update(fake_batch(aug=True))
-    save_run(tmp_path, agent, {"env": {"image_size": 84}}, {"frames": 1})
+    save_run(tmp_path, agent, {"env": {"image_size": 84}}, RunCounters(frames=1))
     fresh = PixelSAC(SPEC, 9, 84, SACConfig(hidden_dim=32, views=views), auxiliaries={"decoder": FeatureDecoder()})
     load_run(tmp_path, fresh)
     assert torch.equal(fresh.auxiliaries["decoder"].head.weight, agent.auxiliaries["decoder"].head.weight)

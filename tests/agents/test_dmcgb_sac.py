@@ -7,7 +7,7 @@ from torchrl.data import Bounded
 
 from torchrl_pqda.agents import PixelSAC, SACConfig
 from torchrl_pqda.agents.pixel_sac import LEGACY_CONFIG, actor_input
-from torchrl_pqda.checkpoint import load_agent, save_agent_checkpoint
+from torchrl_pqda.runner.checkpoint import load_agent, save_agent_checkpoint
 
 SPEC = Bounded(-1, 1, shape=(2,))
 

@@ -12,9 +12,9 @@ from torchrl.data import Bounded
 
 from torchrl_pqda.agents import PixelSAC, SACConfig, add_sgqn, add_soda
 from torchrl_pqda.agents.sgqn import critic_q
-from torchrl_pqda.checkpoint import load_agent, save_agent_checkpoint
-from torchrl_pqda.factories import make_agent
 from torchrl_pqda.objectives.attribution import AttributionMask
+from torchrl_pqda.runner.checkpoint import load_agent, save_agent_checkpoint
+from torchrl_pqda.runner.factories import make_agent
 
 SPEC = Bounded(-1, 1, shape=(2,))
 ROOT = Path(__file__).resolve().parents[2]

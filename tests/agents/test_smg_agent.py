@@ -10,8 +10,8 @@ from tensordict import TensorDict
 from torchrl.data import Bounded
 
 from torchrl_pqda.agents import PixelSAC, SACConfig, add_smg
-from torchrl_pqda.checkpoint import load_agent, save_agent_checkpoint
 from torchrl_pqda.data import BackgroundSource
+from torchrl_pqda.runner.checkpoint import load_agent, save_agent_checkpoint
 
 SPEC = Bounded(-1, 1, shape=(2,))
 S, N = 28, 4  # small frames: the decoders' cost grows with the image
@@ -122,7 +122,7 @@ def test_checkpoint_rebuilds_the_smg_agent(preset, tmp_path):
         cfg = compose("config", overrides=[f"algo={preset}", "budget=smoke", "augment.pool_size=8"])
     from omegaconf import OmegaConf
 
-    from torchrl_pqda.factories import make_agent, make_train_env
+    from torchrl_pqda.runner.factories import make_agent, make_train_env
 
     plain = OmegaConf.to_container(cfg, resolve=True)
     env = make_train_env(cfg)

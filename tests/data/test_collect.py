@@ -9,8 +9,8 @@ from torchrl.collectors import MultiSyncCollector
 from torchrl.modules import RandomPolicy
 
 from torchrl_pqda.data.replay import select_stored
-from torchrl_pqda.factories import make_buffer, make_collector, make_train_env
 from torchrl_pqda.keys import MASK, PIXELS, TRAJ_ID
+from torchrl_pqda.runner.factories import make_buffer, make_collector, make_train_env
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -12,7 +12,7 @@ import pytest
 import torch
 
 from torchrl_pqda.data import dmcgb
-from torchrl_pqda.eval_sources import EvalSources
+from torchrl_pqda.evaluation.sources import EvalSources
 from torchrl_pqda.media import FrameSource
 from torchrl_pqda.media.verify import main as verify_main
 from torchrl_pqda.media.verify import verify_source

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from torchrl_pqda.run_logs import read_eval_points
+from torchrl_pqda.runner.run_logs import read_eval_points
 
 KEEP = runpy.run_path(str(Path(__file__).parents[2] / "recipes" / "keep_runs.py"))
 

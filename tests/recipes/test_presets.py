@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 
-from torchrl_pqda.factories import make_mask_factory, make_sampling_transforms
+from torchrl_pqda.runner.factories import make_mask_factory, make_sampling_transforms
 
 ROOT = Path(__file__).resolve().parents[2]
 NEXT = "('next', 'pixels')"

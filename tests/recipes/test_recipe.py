@@ -11,7 +11,7 @@ from hydra import compose, initialize_config_dir
 from torchrl.collectors import Collector
 
 from torchrl_pqda.data.replay import select_stored
-from torchrl_pqda.factories import make_agent, make_buffer, make_sampling_transforms, make_train_env
+from torchrl_pqda.runner.factories import make_agent, make_buffer, make_sampling_transforms, make_train_env
 
 ROOT = Path(__file__).resolve().parents[2]
 PRESETS = sorted(p.stem for p in (ROOT / "configs" / "algo").glob("*.yaml"))
@@ -66,7 +66,7 @@ def test_inconsistent_configs_raise():
 
 def test_an_augmentation_or_background_is_added_by_config_alone():
     from torchrl_pqda.data import BackgroundSource
-    from torchrl_pqda.factories import make_sampling_transforms
+    from torchrl_pqda.runner.factories import make_sampling_transforms
     from torchrl_pqda.transforms import FBDATransform, RandomConv
 
     node = "{_target_:torchrl_pqda.transforms.RandomConv,kernel_size:5}"
@@ -116,7 +116,7 @@ def test_smoke_run_writes_logs_and_checkpoint_then_resumes(tmp_path):
 
 
 def test_paper_budget_is_dmcgb_schedule_in_agent_steps():
-    from torchrl_pqda.factories import buffer_capacity
+    from torchrl_pqda.runner.factories import buffer_capacity
 
     cfg = config("budget=paper", "task=walker-walk")  # action repeat 4: 500k agent steps are 2M frames
     assert (cfg.collect.frames, cfg.collect.seed_frames, cfg.eval.every_frames) == (2_000_000, 4000, 40_000)
@@ -130,7 +130,7 @@ def test_paper_budget_is_dmcgb_schedule_in_agent_steps():
 
 
 def test_buffer_rows_are_the_transitions_a_run_collects_and_their_episodes_first_frames():
-    from torchrl_pqda.factories import buffer_capacity
+    from torchrl_pqda.runner.factories import buffer_capacity
 
     cfg = config("budget=cpu")  # 40k frames at action repeat 8: 5000 transitions, 40 episodes of 125 steps
     assert buffer_capacity(cfg) == 5000 + 40 + 1

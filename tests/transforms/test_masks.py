@@ -513,7 +513,7 @@ def test_default_mask_overlaps_mujocos_segmentation_on_real_frames():
     actions, against MuJoCo's segmentation: IoU above 0.6 over the last frames (the mask bench reads about 0.9
     on this task, results/masks/). Fails on a mask that does not follow the agent (made as a bug in a copy: the
     mask of the first step kept for every frame; this test failed at IoU 0.005)."""
-    from torchrl_pqda.mask_quality import REFERENCE_KEY, mask_iou, with_reference_mask
+    from torchrl_pqda.evaluation.mask_quality import REFERENCE_KEY, mask_iou, with_reference_mask
 
     env = with_reference_mask(make_env("cartpole-swingup", seed=3, render_quality="fast", frame_stack=1,
                                        mask=GMMMaskTransform()))

@@ -210,7 +210,7 @@ def background_frames(
     """The files a background value of :func:`make_background` reads, listed, not decoded (``None`` for none).
 
     What a run's augmentation trains on, compared with what its evaluation shows before anything is built
-    (:func:`torchrl_pqda.eval_sources.check_disjoint`).
+    (:func:`torchrl_pqda.evaluation.sources.check_disjoint`).
 
     Raises:
         FileNotFoundError: a path that does not exist (the message names it and the accepted values).

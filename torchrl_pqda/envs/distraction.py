@@ -12,7 +12,7 @@ every rendered ``[H, W, 3]`` uint8 frame. A look (:mod:`torchrl_pqda.envs.looks`
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Protocol
+from typing import Protocol
 
 import numpy as np
 
@@ -21,10 +21,7 @@ from torchrl_pqda.envs.color_sets import NOISE_STD, load_color_file, sample_nois
 from torchrl_pqda.envs.recolor import ColorScheme, ModelColors
 from torchrl_pqda.media import VideoClips
 
-if TYPE_CHECKING:
-    from torchrl_pqda.envs.looks import BenchmarkLook
-
-__all__ = ["FrameDistraction", "StaticColors", "VisualDistraction"]
+__all__ = ["FrameDistraction", "LookSettings", "StaticColors", "VisualDistraction"]
 
 
 class FrameDistraction(Protocol):
@@ -38,6 +35,20 @@ class FrameDistraction(Protocol):
     def reset(self, physics) -> None: ...
 
     def apply(self, frame: np.ndarray, physics) -> np.ndarray: ...
+
+
+class LookSettings(Protocol):
+    """What :class:`VisualDistraction` reads of a look (:class:`~torchrl_pqda.envs.looks.BenchmarkLook` has it
+    all): its name, colour and video levels, where colours go, its sources and its clip walk."""
+
+    name: str
+    color: str | None
+    video: str | None
+    agent_only: bool
+    color_file: object
+    video_dir: object
+    clip_stride: int
+    scheme: ColorScheme
 
 
 class _PerPhysicsColors:
@@ -100,7 +111,7 @@ class VisualDistraction:
         (5, [3, 4, 0, 1, 2])
     """
 
-    def __init__(self, look: BenchmarkLook, seed: int = 0) -> None:
+    def __init__(self, look: LookSettings, seed: int = 0) -> None:
         self.mode = look.name
         self.color_mode, self.video_mode, self.agent_only = look.color, look.video, look.agent_only
         self.seed = seed

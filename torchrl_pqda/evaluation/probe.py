@@ -192,7 +192,7 @@ def make_probe(cfg, sources, make_eval_env: EnvFactory) -> InvarianceProbe | Non
     augmentation, the still and moving pasted test clips of ``video_hard``, and every look of ``eval.modes``, on
     the eval env's seed."""
     from torchrl_pqda.envs import make_env
-    from torchrl_pqda.factories import make_sampling_transforms
+    from torchrl_pqda.runner.factories import make_sampling_transforms
     from torchrl_pqda.transforms import GTMaskTransform
 
     steps = int(cfg["eval"].get("probe_steps") or 0)

@@ -3,11 +3,11 @@
 DMControl-GB's protocol (Hansen et al.): a deterministic policy (the actor's mean), test env seed = train seed +
 42, returns averaged over episodes per seed first, then mean +- std over seeds. Each video mode walks its own
 clip set in order, one clip per episode (100 episodes over DMC-GB's 100 ``video_hard`` clips show each once),
-and every record names the sources its mode showed (:mod:`torchrl_pqda.eval_sources`).
+and every record names the sources its mode showed (:mod:`torchrl_pqda.evaluation.sources`).
 
 - :func:`evaluate` runs one policy over a list of modes and returns one record (a dict) per episode.
 - :func:`summarise` turns records into one row per ``(task, mode, preset)``: mean and std over seeds of the
-  per-seed episode means (and, on request, the IQM with its bootstrap interval: :mod:`torchrl_pqda.aggregate`).
+  per-seed episode means (and, on request, the IQM with its bootstrap interval: :mod:`torchrl_pqda.evaluation.aggregate`).
 - :func:`write_csv`, :func:`markdown_table` and :func:`bar_chart` write the results.
 - :func:`mode_env_factory` builds the envs of :func:`evaluate` from a training config (as stored in a checkpoint).
 """
@@ -25,9 +25,9 @@ import torch
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from torchrl_pqda import aggregate
 from torchrl_pqda.envs.looks import LOOKS
-from torchrl_pqda.eval_sources import EvalSources
+from torchrl_pqda.evaluation import aggregate
+from torchrl_pqda.evaluation.sources import EvalSources
 
 __all__ = [
     "RECORD_FIELDS",
@@ -61,7 +61,7 @@ def mode_env_factory(
         env_cfg: the ``"env"`` section of a training config: ``task``, ``frame_stack``, ``action_repeat``,
             ``image_size`` and optionally ``render_quality`` / ``camera_id``.
         sources: the test data of the video and colour levels (a clip folder per video level, a colour file
-            per colour level: :class:`~torchrl_pqda.eval_sources.EvalSources`); ``None``: the embedded defaults
+            per colour level: :class:`~torchrl_pqda.evaluation.sources.EvalSources`); ``None``: the embedded defaults
             (held-out photographs, the seeded noise model).
         num_envs: parallel envs per mode (one episode each per rollout; they share one clip walk).
         render_quality: overrides the config's render quality (``"fast"`` for smoke runs only: not comparable).
@@ -132,7 +132,7 @@ def evaluate(
         task: the task name stored in the records.
         train_seed: the training seed stored in the records (default ``seed - 42``).
         sources: the sources ``env_factory`` was given (:func:`mode_env_factory`), described in every record
-            (``video_source``, ``color_source``; :meth:`~torchrl_pqda.eval_sources.EvalSources.describe`);
+            (``video_source``, ``color_source``; :meth:`~torchrl_pqda.evaluation.sources.EvalSources.describe`);
             ``None`` leaves those columns empty (unknown: the factory may be anything).
         max_steps: truncate episodes after this many agent steps (smoke runs only).
         progress: called with the number of episodes finished after each rollout (e.g. ``tqdm.update``).
@@ -190,7 +190,7 @@ def summarise(records: Iterable[dict], reps: int = 0) -> list[dict]:
     Args:
         records: per-episode records (:data:`RECORD_FIELDS`).
         reps: with ``reps > 0``, also the interquartile mean over seeds and its 95 % bootstrap interval
-            (``iqm``, ``ci_low``, ``ci_high``; :func:`torchrl_pqda.aggregate.summarise`).
+            (``iqm``, ``ci_low``, ``ci_high``; :func:`torchrl_pqda.evaluation.aggregate.summarise`).
 
     Examples:
         >>> recs = [{"task": "t", "mode": "m", "train_seed": s, "return": r}

@@ -24,7 +24,7 @@ from typing import Any, get_args
 
 from omegaconf import DictConfig, OmegaConf
 
-from torchrl_pqda.run_dir import LOCK
+from torchrl_pqda.runner.run_dir import LOCK
 
 __all__ = ["SAFE_ON_RESUME", "ConfigError", "check_resume", "check_run_dir", "preflight", "validate_config"]
 
@@ -136,13 +136,13 @@ def validate_config(cfg: Any) -> None:
         >>> validate_config(config("budget.frames=150"))  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
-        torchrl_pqda.config_checks.ConfigError: collect.frames (= budget.frames)=150 must be a multiple of ...
+        torchrl_pqda.runner.config_checks.ConfigError: collect.frames (= budget.frames)=150 must be a multiple of ...
         >>> validate_config(config("agent.lmbda=nan"))
         Traceback (most recent call last):
         ...
-        torchrl_pqda.config_checks.ConfigError: agent.lmbda=nan: expected a finite number in [0.0, inf).
+        torchrl_pqda.runner.config_checks.ConfigError: agent.lmbda=nan: expected a finite number in [0.0, inf).
     """
-    import torchrl_pqda.factories  # noqa: F401 - registers ${pqda.mul:...}, which the budgets use
+    import torchrl_pqda.runner.factories  # noqa: F401 - registers ${pqda.mul:...}, which the budgets use
     from torchrl_pqda.data.background_source import MOTIONS
     from torchrl_pqda.envs.looks import looks_for
     from torchrl_pqda.envs.tasks import TASKS, task_family
@@ -317,7 +317,7 @@ def check_resume(stored: Mapping, new: Any, *, source: str | os.PathLike = "the 
         >>> check_resume({"seed": 0}, {"seed": 1})  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
-        torchrl_pqda.config_checks.ConfigError: resume=true refuses a different run: the checkpoint was ...
+        torchrl_pqda.runner.config_checks.ConfigError: resume=true refuses a different run: the checkpoint was ...
     """
     old, now = _flatten(_plain(stored, resolve=True)), _flatten(_plain(new, resolve=True))
     unused = _unused_nodes(old) & _unused_nodes(now)  # another preset's mask, augmentation or method node

@@ -154,7 +154,7 @@ def make_collector(
     Examples:
         >>> from omegaconf import OmegaConf
         >>> from torchrl.modules import RandomPolicy
-        >>> from torchrl_pqda.factories import make_collector, make_train_env
+        >>> from torchrl_pqda.runner.factories import make_collector, make_train_env
         >>> cfg = OmegaConf.create({"seed": 0, "collect": {"workers": 1, "frames_per_batch": 2}, "mask": {},
         ...     "env": {"task": "cartpole-swingup", "frame_stack": 3, "action_repeat": 8, "image_size": 32,
         ...             "render_quality": "fast"}})
@@ -287,7 +287,7 @@ def make_prefetcher(cfg: Any, replay_buffer) -> SeededPrefetcher:
 def compose_method(agent: PixelSAC, cfg: Any) -> PixelSAC:
     """Run ``method.kinds[method.kind]`` (a function ``agent -> ...``) on ``agent``: its views and auxiliary terms.
 
-    Called by :func:`make_agent`, and by :func:`~torchrl_pqda.checkpoint.load_agent` with a checkpoint's
+    Called by :func:`make_agent`, and by :func:`~torchrl_pqda.runner.checkpoint.load_agent` with a checkpoint's
     config, so a checkpoint rebuilds into the agent that wrote it.
     """
     cfg = _as_config(cfg)

@@ -8,12 +8,12 @@ import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from torchrl_pqda.eval_sources import EvalSources
 from torchrl_pqda.evaluation import mode_env_factory
-from torchrl_pqda.factories import make_agent, make_train_env
-from torchrl_pqda.probe import InvarianceProbe, invariance_ratio, make_probe
+from torchrl_pqda.evaluation.probe import InvarianceProbe, invariance_ratio, make_probe
+from torchrl_pqda.evaluation.sources import EvalSources
+from torchrl_pqda.runner.factories import make_agent, make_train_env
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def config(*overrides):

@@ -15,16 +15,23 @@ from tensordict import TensorDict
 from torchrl.data import Bounded, TensorDictReplayBuffer
 
 from torchrl_pqda import RandomShift
-from torchrl_pqda import checkpoint as ckpt_module
 from torchrl_pqda.agents import PixelSAC, SACConfig
-from torchrl_pqda.checkpoint import load_policy, load_run, save_run
-from torchrl_pqda.config_checks import ConfigError, check_resume, check_run_dir, preflight, validate_config
 from torchrl_pqda.data import SeededPrefetcher, make_replay_buffer
-from torchrl_pqda.divergence import DivergenceError, FiniteActions, check_update
 from torchrl_pqda.envs.color_sets import load_color_file
-from torchrl_pqda.run_logs import is_finished, truncate_csv_logs
+from torchrl_pqda.runner import checkpoint as ckpt_module
+from torchrl_pqda.runner.checkpoint import load_policy, load_run, sampling_generators, save_run
+from torchrl_pqda.runner.config_checks import (
+    ConfigError,
+    check_resume,
+    check_run_dir,
+    preflight,
+    validate_config,
+)
+from torchrl_pqda.runner.counters import RunCounters
+from torchrl_pqda.runner.divergence import DivergenceError, FiniteActions, check_update
+from torchrl_pqda.runner.run_logs import is_finished, truncate_csv_logs
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def config(*overrides):
@@ -96,39 +103,39 @@ def test_a_kill_at_any_step_of_a_save_leaves_a_complete_pair(tmp_path, target, n
         run = tmp_path / f"{name}{nth}"
         agent, buffer = small_agent(), make_replay_buffer(16, 2)
         buffer.extend(transitions(0, 4))
-        save_run(run, agent, {"env": {"image_size": 84}}, {"frames": 4}, buffer)
+        save_run(run, agent, {"env": {"image_size": 84}}, RunCounters(frames=4), buffer)
         buffer.extend(transitions(4, 3))
         with pytest.MonkeyPatch.context() as mp:
             calls = kill_at(mp, target, name, nth)
             try:
-                save_run(run, agent, {"env": {"image_size": 84}}, {"frames": 7}, buffer)
+                save_run(run, agent, {"env": {"image_size": 84}}, RunCounters(frames=7), buffer)
                 killed = False
             except Killed:
                 killed = True
         fresh = make_replay_buffer(16, 2)
         counters = load_run(run, small_agent(1), fresh)
-        assert stored_rows(fresh) == list(range(counters["frames"] + 1)), (name, nth)  # the pair matches
+        assert stored_rows(fresh) == list(range(counters.frames + 1)), (name, nth)  # the pair matches
         if not killed:  # the save has fewer than nth such steps: it completed
-            assert nth > 1 and counters["frames"] == 7 and calls["n"] < nth
+            assert nth > 1 and counters.frames == 7 and calls["n"] < nth
             break
 
 
 def test_the_issues_two_kills_resume_the_previous_pair(tmp_path):
     agent, buffer = small_agent(), make_replay_buffer(16, 2)
     buffer.extend(transitions(0, 4))
-    save_run(tmp_path, agent, {"env": {"image_size": 84}}, {"frames": 4}, buffer)
+    save_run(tmp_path, agent, {"env": {"image_size": 84}}, RunCounters(frames=4), buffer)
     buffer.extend(transitions(4, 3))
     # kill while checkpoint.pt.tmp is written: the buffer of the new generation is complete, checkpoint.pt is old
     with pytest.MonkeyPatch.context() as mp:
         kill_at(mp, ckpt_module.torch, "save", 1)  # checkpoint.pt.tmp half written
         with pytest.raises(Killed):
-            save_run(tmp_path, agent, {"env": {"image_size": 84}}, {"frames": 7}, buffer)
+            save_run(tmp_path, agent, {"env": {"image_size": 84}}, RunCounters(frames=7), buffer)
     fresh = make_replay_buffer(16, 2)
-    assert load_run(tmp_path, small_agent(1), fresh)["frames"] == 4 and stored_rows(fresh) == [0, 1, 2, 3, 4]
+    assert load_run(tmp_path, small_agent(1), fresh).frames == 4 and stored_rows(fresh) == [0, 1, 2, 3, 4]
     assert [p.name for p in tmp_path.glob("buffer*")] == ["buffer-000001"]  # the orphan was removed
     # the second kill (between removing buffer/ and renaming buffer.tmp) has no counterpart: the folder a
     # checkpoint names is never removed before the next checkpoint replaces it; a missing one is named
-    save_run(tmp_path, agent, {"env": {"image_size": 84}}, {"frames": 7}, buffer)
+    save_run(tmp_path, agent, {"env": {"image_size": 84}}, RunCounters(frames=7), buffer)
     (tmp_path / "buffer-000002").rename(tmp_path / "buffer-000002.tmp")
     with pytest.raises(FileNotFoundError, match="buffer-000002"):
         load_run(tmp_path, small_agent(1), make_replay_buffer(16, 2))
@@ -137,7 +144,7 @@ def test_the_issues_two_kills_resume_the_previous_pair(tmp_path):
 def test_a_resumed_run_writes_its_own_storage_never_the_checkpoints_buffer(tmp_path):
     buffer = make_replay_buffer(16, 2)
     buffer.extend(transitions(0, 4))
-    save_run(tmp_path, small_agent(), {"env": {"image_size": 84}}, {"frames": 4}, buffer)
+    save_run(tmp_path, small_agent(), {"env": {"image_size": 84}}, RunCounters(frames=4), buffer)
     fresh = make_replay_buffer(16, 2)
     load_run(tmp_path, small_agent(1), fresh)
     fresh.extend(transitions(40, 8))
@@ -157,7 +164,7 @@ def test_resume_refuses_a_change_that_defines_the_run_naming_the_field(override,
 
 
 def test_resume_allows_the_budget_length_logging_and_eval_and_logs_them(caplog):
-    with caplog.at_level(logging.WARNING, logger="torchrl_pqda.config_checks"):
+    with caplog.at_level(logging.WARNING, logger="torchrl_pqda.runner.config_checks"):
         changed = check_resume(config(), config("budget.frames=160", "eval.episodes=3", "logger.log_every=7",
                                                 "buffer.prefetch=0", "checkpoint.every_frames=96", "precision=fp32",
                                                 "agent.channels_last=false", "threads=2"))
@@ -169,7 +176,7 @@ def test_resume_allows_the_budget_length_logging_and_eval_and_logs_them(caplog):
 
 def test_load_run_checks_the_config_before_loading_anything(tmp_path):
     stored = small_agent()
-    save_run(tmp_path, stored, {**config_dict(), "seed": 0}, {"frames": 8})
+    save_run(tmp_path, stored, {**config_dict(), "seed": 0}, RunCounters(frames=8))
     fresh = small_agent(1)
     before = [p.clone() for p in fresh.parameters()]
     with pytest.raises(ConfigError, match="seed=0, now seed=3"):
@@ -215,13 +222,13 @@ def test_a_loaded_prefetcher_state_continues_the_same_stream(tmp_path):
     buffer, batches = stream()
     batches.extend(transitions(0, 10))
     _ = [batches.sample() for _ in range(3)]
-    save_run(tmp_path, small_agent(), {"env": {"image_size": 84}}, {"frames": 10}, buffer, prefetcher=batches)
+    save_run(tmp_path, small_agent(), {"env": {"image_size": 84}}, RunCounters(frames=10), buffer, prefetcher=batches)
     expected = [batches.sample()["pixels"] for _ in range(4)]
     resumed_buffer, resumed = stream()
     load_run(tmp_path, small_agent(1), resumed_buffer, prefetcher=resumed)
     assert all(torch.equal(a, resumed.sample()["pixels"]) for a in expected)
     # a checkpoint without its buffer (checkpoint.save_buffer=false): the stream goes on from new rows
-    save_run(tmp_path / "nobuffer", small_agent(), {"env": {"image_size": 84}}, {"frames": 10}, prefetcher=batches)
+    save_run(tmp_path / "nobuffer", small_agent(), {"env": {"image_size": 84}}, RunCounters(frames=10), prefetcher=batches)
     empty_buffer, empty = stream()
     load_run(tmp_path / "nobuffer", small_agent(1), empty_buffer, prefetcher=empty)
     empty.extend(transitions(0, 3))
@@ -230,7 +237,7 @@ def test_a_loaded_prefetcher_state_continues_the_same_stream(tmp_path):
 
 # ------------------------------------------------------------------------------------------ 4. scratch_dir
 def test_runs_sharing_a_scratch_dir_own_a_subfolder_and_leave_nothing(tmp_path, monkeypatch):
-    from torchrl_pqda import factories
+    from torchrl_pqda.runner import factories
 
     exits = []
     monkeypatch.setattr(factories.atexit, "register", lambda fn, *a, **k: exits.append((fn, a, k)))
@@ -293,7 +300,7 @@ class FakeEnv:
 
 
 def test_preflight_builds_eval_sources_and_runs_the_augmentations_before_the_first_step(tmp_path):
-    from torchrl_pqda.factories import make_buffer
+    from torchrl_pqda.runner.factories import make_buffer
 
     def broken_factory(mode, seed):
         raise FileNotFoundError(f"video folder {str(tmp_path)!r} holds no videos")
@@ -469,7 +476,7 @@ def test_resume_restores_the_buffer_row_by_row(tmp_path):
     from torchrl.modules import RandomPolicy
 
     from torchrl_pqda.data.replay import select_stored
-    from torchrl_pqda.factories import make_buffer, make_collector, make_train_env
+    from torchrl_pqda.runner.factories import make_buffer, make_collector, make_train_env
 
     cfg = config("algo=pqda", "env.image_size=32", "task.action_repeat=100", "budget.frames=4800",
                  "buffer.prefetch=0", "augment.pool_size=8")
@@ -478,7 +485,7 @@ def test_resume_restores_the_buffer_row_by_row(tmp_path):
     for batch in make_collector(cfg, RandomPolicy(env.action_spec), total_frames=15, env=env):
         buffer.extend(select_stored(batch))
     agent = small_agent()
-    save_run(tmp_path / "run", agent, {"env": {"image_size": 84}}, {"frames": 15}, buffer)
+    save_run(tmp_path / "run", agent, {"env": {"image_size": 84}}, RunCounters(frames=15), buffer)
     fresh = make_buffer(cfg, scratch_dir=str(tmp_path / "b"))
     load_run(tmp_path / "run", small_agent(1), fresh)
     assert len(fresh) == len(buffer) == 17  # 15 steps of 10-step episodes: two episode starts
@@ -496,7 +503,7 @@ def test_a_damaged_buffer_file_is_refused_at_resume_naming_it(tmp_path, damage):
 
     agent, buffer = small_agent(), make_replay_buffer(16, 2)
     buffer.extend(transitions(0, 6))
-    save_run(tmp_path, agent, {"env": {"image_size": 84}}, {"frames": 6}, buffer)
+    save_run(tmp_path, agent, {"env": {"image_size": 84}}, RunCounters(frames=6), buffer)
     target = next(p for p in (tmp_path / "buffer-000001").rglob("*.memmap") if "pixels" in p.name)
     data = target.read_bytes()
     if damage == "truncate":
@@ -516,7 +523,7 @@ def test_preflight_refuses_a_run_the_disk_cannot_hold_with_the_numbers(tmp_path,
     SIGBUS after 2928 frames."""
     import shutil
 
-    from torchrl_pqda.factories import make_buffer
+    from torchrl_pqda.runner.factories import make_buffer
 
     cfg = config("budget=paper", f"run_dir={tmp_path / 'run'}", "augment.pool_size=4")
     buffer = make_buffer(cfg, scratch_dir=str(tmp_path / "scratch"))
@@ -541,7 +548,7 @@ def test_a_full_disk_is_an_oserror_naming_the_file_not_a_sigbus(tmp_path, monkey
 def test_a_failed_save_names_the_path_and_leaves_the_previous_pair_whole(tmp_path, monkeypatch):
     agent, buffer = small_agent(), make_replay_buffer(16, 2)
     buffer.extend(transitions(0, 4))
-    save_run(tmp_path, agent, {"env": {"image_size": 84}}, {"frames": 4}, buffer)
+    save_run(tmp_path, agent, {"env": {"image_size": 84}}, RunCounters(frames=4), buffer)
     buffer.extend(transitions(4, 3))
     import torchrl_pqda.data.frame_stack_buffer as fsb
 
@@ -551,14 +558,14 @@ def test_a_failed_save_names_the_path_and_leaves_the_previous_pair_whole(tmp_pat
     with monkeypatch.context() as mp:
         mp.setattr(fsb, "check_disk_space", no_room)
         with pytest.raises(OSError, match=r"saving the replay buffer to .*buffer-000002\.tmp.* failed: not enough"):
-            save_run(tmp_path, agent, {"env": {"image_size": 84}}, {"frames": 7}, buffer)
+            save_run(tmp_path, agent, {"env": {"image_size": 84}}, RunCounters(frames=7), buffer)
     with monkeypatch.context() as mp:
         mp.setattr(ckpt_module.torch, "save", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("basic_ios::clear")))
         with pytest.raises(OSError, match=r"writing the checkpoint .*checkpoint\.pt\.tmp.* MB free there"):
-            save_run(tmp_path, agent, {"env": {"image_size": 84}}, {"frames": 7}, buffer)
+            save_run(tmp_path, agent, {"env": {"image_size": 84}}, RunCounters(frames=7), buffer)
     assert not list(tmp_path.glob("*.tmp"))  # no partial files beside the previous pair
     fresh = make_replay_buffer(16, 2)
-    assert load_run(tmp_path, small_agent(1), fresh)["frames"] == 4 and stored_rows(fresh) == [0, 1, 2, 3, 4]
+    assert load_run(tmp_path, small_agent(1), fresh).frames == 4 and stored_rows(fresh) == [0, 1, 2, 3, 4]
 
 
 def test_resume_ignores_the_nodes_of_masks_augmentations_and_methods_the_run_does_not_use():
@@ -572,3 +579,26 @@ def test_resume_ignores_the_nodes_of_masks_augmentations_and_methods_the_run_doe
     now["augment"]["kinds"]["fbda"]["motion"] = "per_frame"
     with pytest.raises(ConfigError, match="augment.kinds.fbda.motion=None, now augment.kinds.fbda.motion='per_frame'"):
         check_resume(old, now)
+
+
+def test_save_and_load_run_restore_rng_and_buffer(tmp_path):
+    agent = PixelSAC(Bounded(-1, 1, shape=(1,)), 9, 84, SACConfig(hidden_dim=16))
+    buffer = make_replay_buffer(10, 2, transforms=[RandomShift(seed=0)])
+    frames = torch.randint(0, 256, (4, 9, 84, 84), dtype=torch.uint8)
+    buffer.extend(TensorDict(pixels=frames, next=TensorDict(pixels=frames, done=torch.zeros(4, 1, dtype=torch.bool)),
+                             batch_size=[4]))  # 4 steps of one episode: 5 stored frames
+    cfg = {"env": {"image_size": 84}}
+    save_run(tmp_path, agent, cfg, RunCounters(frames=32, updates=3), buffer)
+    expected_aug = sampling_generators(buffer)[0].get_state()
+    expected_torch = torch.rand(3)
+
+    sampling_generators(buffer)[0].manual_seed(123)
+    fresh = PixelSAC(Bounded(-1, 1, shape=(1,)), 9, 84, SACConfig(hidden_dim=16))
+    fresh_buffer = make_replay_buffer(10, 2, transforms=[RandomShift(seed=5)])
+    counters = load_run(tmp_path, fresh, fresh_buffer)
+    assert (counters.frames, counters.updates, counters.evaluated) == (32, 3, 0)
+    assert len(fresh_buffer) == 5
+    assert torch.equal(sampling_generators(fresh_buffer)[0].get_state(), expected_aug)
+    assert torch.equal(torch.rand(3), expected_torch)
+    for a, b in zip(agent.state_dict().values(), fresh.state_dict().values()):
+        assert torch.equal(a, b)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import torch
 
-BENCH = Path(__file__).parents[1] / "bench"
+BENCH = Path(__file__).parents[2] / "bench"
 
 
 def test_results_record_the_versions_that_made_them(monkeypatch, tmp_path, capsys):

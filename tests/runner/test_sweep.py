@@ -12,10 +12,10 @@ import pytest
 import yaml
 from hydra import compose, initialize_config_dir
 
-from torchrl_pqda.sweep import SweepJob, claim_run_dir
-from torchrl_pqda.training import make_logger
+from torchrl_pqda.runner.reporting import make_logger
+from torchrl_pqda.runner.sweep import SweepJob, claim_run_dir
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 RECIPE = str(ROOT / "recipes" / "pqda_sac.py")
 # the smoke budget's 12 agent steps and 7 updates, with 10-step episodes (action repeat 100: an evaluation renders 10
 # frames, not cartpole's 125) and an evaluation at 600 and 1200 frames: two points of a learning curve

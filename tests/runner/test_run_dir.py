@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 import torch
 
-from torchrl_pqda.run_dir import LOCK, PREEMPTED_EXIT, hold_run_dir, restart_unsaved_run
+from torchrl_pqda.runner.run_dir import LOCK, PREEMPTED_EXIT, hold_run_dir, restart_unsaved_run
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_a_live_process_holds_its_run_dir_and_a_dead_ones_lock_is_taken_over(tmp_path):
@@ -94,7 +94,7 @@ def test_a_missing_logger_extra_is_refused_before_the_run_folder_is_written(tmp_
 
     from hydra import compose, initialize_config_dir
 
-    from torchrl_pqda.config_checks import ConfigError, validate_config
+    from torchrl_pqda.runner.config_checks import ConfigError, validate_config
 
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "wandb" else real(name, *a))
@@ -107,7 +107,7 @@ def test_a_missing_logger_extra_is_refused_before_the_run_folder_is_written(tmp_
 
 def test_a_signal_is_handed_on_to_the_schedulers_handler_after_the_checkpoint():
     """submitit's job handler requeues on its preemption signal (SIGUSR2): the loop's handler must not swallow it."""
-    from torchrl_pqda.run_dir import Preemption
+    from torchrl_pqda.runner.run_dir import Preemption
 
     seen = []
     before = signal.signal(signal.SIGUSR2, lambda signum, frame: seen.append(signum))

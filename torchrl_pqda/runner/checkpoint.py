@@ -29,11 +29,12 @@ from tensordict.nn import TensorDictModule
 from torchrl.data import Bounded
 
 from torchrl_pqda.agents.pixel_sac import LEGACY_CONFIG, PixelSAC, SACConfig
-from torchrl_pqda.code_version import code_version
 from torchrl_pqda.data.integrity import file_digests, verify_files
 from torchrl_pqda.data.prefetch import sampling_generators
 from torchrl_pqda.precision import Precision
-from torchrl_pqda.run_logs import EVALUATED
+from torchrl_pqda.runner.code_version import code_version
+from torchrl_pqda.runner.counters import RunCounters
+from torchrl_pqda.runner.run_logs import EVALUATED
 
 __all__ = [
     "build_agent",
@@ -162,7 +163,7 @@ def load_agent(
     ``precision`` overrides the encoder precision the agent trained with (``None`` keeps it; ``auto`` is
     resolved on this machine either way).
     """
-    from torchrl_pqda.factories import compose_method
+    from torchrl_pqda.runner.factories import compose_method
 
     ckpt = read_checkpoint(path, map_location=device)
     if is_exported_policy(ckpt):
@@ -243,7 +244,7 @@ def _remove_buffers_except(run_dir: Path, keep: str | None) -> None:
             shutil.rmtree(folder, ignore_errors=True)
 
 
-def save_run(run_dir: Path, agent: PixelSAC, cfg: dict, counters: dict, replay_buffer=None, *,
+def save_run(run_dir: Path, agent: PixelSAC, cfg: dict, counters: RunCounters, replay_buffer=None, *,
              prefetcher=None) -> Path:
     """Checkpoint a run: agent (+ optimisers, targets, alpha), counters, RNG states and the replay buffer.
 
@@ -282,7 +283,7 @@ def save_run(run_dir: Path, agent: PixelSAC, cfg: dict, counters: dict, replay_b
     path = run_dir / CHECKPOINT
     tmp = run_dir / f"{CHECKPOINT}.tmp"
     rng = {**rng_state(), "sampling": [g.get_state() for g in sampling_generators(replay_buffer)]}
-    extra = {"counters": counters, "rng": rng, "generation": generation, "buffer_dir": buffer_name,
+    extra = {"counters": counters.state_dict(), "rng": rng, "generation": generation, "buffer_dir": buffer_name,
              "code": code_version(),  # the commit (and whether it was dirty) of the code writing this checkpoint
              "has_buffer": buffer_name is not None,
              "prefetcher": None if prefetcher is None else prefetcher.state_dict()}
@@ -309,16 +310,16 @@ def record_evaluation(run_dir: str | Path, frames: int) -> None:
 
 
 def load_run(run_dir: Path, agent: PixelSAC, replay_buffer=None, *, cfg: dict | None = None,
-             prefetcher=None) -> dict:
+             prefetcher=None) -> RunCounters:
     """Restore what :func:`save_run` wrote into ``agent`` (and ``replay_buffer``, ``prefetcher``); returns the
-    counters.
+    run's counters.
 
     Args:
         run_dir: the run's folder.
         agent: an agent built with the run's config.
         replay_buffer: the buffer to fill from the checkpoint's buffer folder (``None``: not restored).
         cfg: the config the run resumes with; compared with the stored one first
-            (:func:`~torchrl_pqda.config_checks.check_resume`): a change of what defines the run (algo, task,
+            (:func:`~torchrl_pqda.runner.config_checks.check_resume`): a change of what defines the run (algo, task,
             seed, network shape, ...) raises before anything is loaded, the safe changes are logged.
         prefetcher: the batch stream to continue where the saved one stopped.
 
@@ -326,7 +327,7 @@ def load_run(run_dir: Path, agent: PixelSAC, replay_buffer=None, *, cfg: dict | 
         FileNotFoundError: no checkpoint, or the buffer folder it names is missing or of another generation.
         ConfigError: ``cfg`` changes a field that defines the run.
     """
-    from torchrl_pqda.config_checks import check_resume
+    from torchrl_pqda.runner.config_checks import check_resume
 
     run_dir = Path(run_dir)
     path = run_dir / CHECKPOINT
@@ -358,10 +359,10 @@ def load_run(run_dir: Path, agent: PixelSAC, replay_buffer=None, *, cfg: dict | 
     if prefetcher is not None and ckpt.get("prefetcher") is not None:
         state = ckpt["prefetcher"]  # its queued batches index the saved rows: none without them
         prefetcher.load_state_dict(state if replay_buffer is not None and buffer_name else {**state, "queued": []})
-    counters = dict(ckpt["counters"])
+    counters = RunCounters.from_state(ckpt["counters"])
     note = run_dir / EVALUATED
-    if "evaluated" in counters and note.is_file():  # the evaluation after the checkpoint finished
+    if "evaluated" in ckpt["counters"] and note.is_file():  # the evaluation after the checkpoint finished
         done = json.loads(note.read_text())["frames"]
-        if counters["evaluated"] < done <= counters["frames"]:
-            counters["evaluated"] = done
+        if counters.evaluated < done <= counters.frames:
+            counters.evaluated = done
     return counters

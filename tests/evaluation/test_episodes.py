@@ -8,6 +8,7 @@ import pytest
 import torch
 from tensordict.nn import TensorDictModule
 
+from torchrl_pqda.envs.looks import modes_from_arg
 from torchrl_pqda.evaluation import (
     RECORD_FIELDS,
     bar_chart,
@@ -56,9 +57,9 @@ def test_cli_with_checkpoints(tmp_path):
     from pathlib import Path
 
     from torchrl_pqda.agents import PixelSAC, SACConfig
-    from torchrl_pqda.checkpoint import save_agent_checkpoint, spec_from_bounds
+    from torchrl_pqda.runner.checkpoint import save_agent_checkpoint, spec_from_bounds
 
-    main = runpy.run_path(str(Path(__file__).parents[1] / "recipes" / "eval_cvdmc.py"))["main"]
+    main = runpy.run_path(str(Path(__file__).parents[2] / "recipes" / "eval_cvdmc.py"))["main"]
     config = SACConfig(encoder_layers=1, num_filters=4, feature_dim=8, hidden_dim=16)
     ckpts = []
     for seed in (0, 1):
@@ -127,3 +128,13 @@ def test_evaluate_runs_the_policys_deterministic_action():
         sampled = actor(TensorDict(pixels=rows["pixels"], batch_size=rows.shape))["action"]
     assert not torch.allclose(sampled, mean)  # a policy where the two differ
     torch.testing.assert_close(rows["action"], mean)
+
+
+def test_robot_looks_evaluate_like_benchmark_modes():
+    assert modes_from_arg("robot") == ["train", "test1", "test2", "test3", "test4", "test5"]
+    make = mode_env_factory({"task": "robot-reach", "frame_stack": 3, "image_size": 84, "render_quality": "fast"})
+    policy = lambda td: td.set("action", torch.zeros(*td.batch_size, 3))
+    records = evaluate(policy, make, ["train", "test3"], episodes=1, seed=42, max_steps=3)
+    assert [r["mode"] for r in records] == ["train", "test3"]
+    # same initial states and a still arm: only the look differs, so the returns match
+    assert records[0]["return"] == records[1]["return"]

@@ -159,7 +159,7 @@ class EvalSources:
 def training_frames(cfg: Mapping) -> dict[str, FrameSource]:
     """The files a training config's augmentation pastes as backgrounds, by config key (``{}`` for none).
 
-    Reads the config as :mod:`torchrl_pqda.factories` builds it: the ``background`` of the node
+    Reads the config as :mod:`torchrl_pqda.runner.factories` builds it: the ``background`` of the node
     ``augment.kinds[k]`` for each ``k`` of ``augment.kind`` (a name or a list; a ``_target_`` node is built to see
     its files). A config from before
     ``augment.kinds`` existed (an older checkpoint's) pasted ``augment.background`` in its ``fbda``, ``bg_only``

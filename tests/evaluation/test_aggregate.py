@@ -10,10 +10,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from torchrl_pqda.aggregate import iqm, markdown_table, seed_scores, stratified_bootstrap_ci, summarise
-from torchrl_pqda.run_logs import read_episodes, read_run_info
+from torchrl_pqda.evaluation.aggregate import (
+    iqm,
+    markdown_table,
+    seed_scores,
+    stratified_bootstrap_ci,
+    summarise,
+)
+from torchrl_pqda.runner.run_logs import read_episodes, read_run_info
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 RLIABLE = ROOT / "results" / "aggregate" / "rliable_agreement.json"
 
 

@@ -19,11 +19,11 @@ from tensordict.nn import TensorDictModule
 from torchrl_pqda.data.backgrounds import SkimageBackground, background_frames
 from torchrl_pqda.envs import LOOKS, get_look, make_env
 from torchrl_pqda.envs.looks import MODES, VIDEO_MODES
-from torchrl_pqda.eval_sources import EvalSources, check_disjoint, sources_table, training_frames
 from torchrl_pqda.evaluation import evaluate, mode_env_factory
+from torchrl_pqda.evaluation.sources import EvalSources, check_disjoint, sources_table, training_frames
 from torchrl_pqda.media import SKIMAGE_TEST_PHOTOS, SKIMAGE_TRAIN_PHOTOS, FrameSource
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 ENV_CFG = {"task": "cartpole-swingup", "frame_stack": 1, "action_repeat": 8, "image_size": 32,
            "render_quality": "fast"}
 COLOR_KEYS = ("self_rgb", "skybox_rgb", "grid_rgb1", "grid_rgb2")

@@ -11,7 +11,7 @@ from torchrl.envs.utils import RandomPolicy
 from torchrl.record.loggers import CSVLogger, TensorboardLogger
 
 from torchrl_pqda.envs import make_env
-from torchrl_pqda.mask_quality import (
+from torchrl_pqda.evaluation.mask_quality import (
     MaskMonitor,
     log_image,
     mask_fraction,

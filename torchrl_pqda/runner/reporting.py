@@ -1,6 +1,6 @@
 """The training loop's reporting, for the recipe and users' own loops: loggers, metric averages, eval videos.
 
-(Checkpoints and resume are in :mod:`torchrl_pqda.checkpoint`.)
+(Checkpoints and resume are in :mod:`torchrl_pqda.runner.checkpoint`.)
 """
 
 from __future__ import annotations
