@@ -64,9 +64,9 @@ test: $(STAMP)
 	$(PY) -m pytest -q $(ARGS)
 
 bench: $(STAMP)
-	$(PY) bench/update_speed.py
-	$(PY) bench/augment_speed.py
-	$(PY) bench/mask_quality.py
+	$(PY) -m bench.update_speed
+	$(PY) -m bench.augment_speed
+	$(PY) -m bench.mask_quality
 
 eval-cvdmc: $(STAMP)
 	$(PY) recipes/eval_cvdmc.py --ckpt $(CKPT) --modes $(MODES) --episodes $(EPISODES) \

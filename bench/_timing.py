@@ -1,11 +1,14 @@
-"""Timing helper shared by the benches: round-robin medians, so that load drift hits every variant alike."""
+"""What the benches share: round-robin medians (load drift hits every variant alike), the command line and the
+versions written with each result."""
 
 from __future__ import annotations
 
 import json
 import os
 import platform
+import shlex
 import statistics
+import sys
 import time
 from collections.abc import Callable
 from importlib import metadata
@@ -16,6 +19,15 @@ def env_prefix() -> str:
     """The allocator setting a timing depends on, as a shell prefix for the command line written with results."""
     value = os.environ.get("MALLOC_MMAP_THRESHOLD_")
     return f"MALLOC_MMAP_THRESHOLD_={value} " if value else ""
+
+
+def bench_command(argv: list[str] | None = None) -> str:
+    """The command that ran this bench as a user types it (``python -m bench.<name> <args>``), with
+    :func:`env_prefix`: what a result file records, never a path of this machine."""
+    spec = getattr(sys.modules["__main__"], "__spec__", None)
+    name = spec.name if spec is not None else f"bench.{Path(sys.argv[0]).stem}"
+    args = sys.argv[1:] if argv is None else argv
+    return env_prefix() + shlex.join(["python", "-m", name, *args])
 
 
 def time_round_robin(fns: dict[str, Callable[[], object]], rounds: int, warmup: int = 1) -> dict[str, float]:

@@ -1,7 +1,7 @@
 """Time each sampling-time augmentation on a batch of 128 stacked 84x84 frames against one pixel SAC update.
 
 Usage:
-    .venv/bin/python bench/augment_speed.py [--batch 128] [--reps 10] [--out results/augment/speed]
+    .venv/bin/python -m bench.augment_speed [--batch 128] [--reps 10] [--out results/bench/augment_speed]
 
 Both are measured in the same run, round-robin (one update, then each transform once, per round), so that the
 machine's load drifts hit them alike. The update is ``PixelSAC.update`` (pixel SAC, no augmentation). Writes
@@ -11,13 +11,12 @@ machine's load drifts hit them alike. The update is ``PixelSAC.update`` (pixel S
 from __future__ import annotations
 
 import argparse
-import sys
 
 import torch
-from _timing import env_prefix, time_round_robin, write_results  # bench/_timing.py, beside this script
 from tensordict import TensorDict
 from torchrl.data import Bounded
 
+from bench._timing import bench_command, time_round_robin, write_results
 from torchrl_pqda.agents import PixelSAC
 from torchrl_pqda.data.backgrounds import VideoFolderBackground, default_background
 from torchrl_pqda.data.dmcgb import find_root
@@ -56,12 +55,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch", type=int, default=128)
     parser.add_argument("--reps", type=int, default=10)
-    parser.add_argument("--out", default="results/augment/speed")
+    parser.add_argument("--out", default="results/bench/augment_speed")
     parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     args = parser.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
-    command = env_prefix() + "python " + " ".join(sys.argv)
+    command = bench_command()
 
     batch = _batch(args.batch)
     bg = default_background(pool_size=1024, size=84)

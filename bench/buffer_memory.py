@@ -1,13 +1,13 @@
 """Replay-buffer layouts side by side: bytes per stored transition and ms to sample a batch of stacks.
 
 Usage:
-    .venv/bin/python bench/buffer_memory.py [--steps 5000] [--workers 2] [--episode-steps 125] [--batch 128]
-        [--rounds 20] [--threads 1] [--out results/buffer/memory]
+    .venv/bin/python -m bench.buffer_memory [--steps 5000] [--workers 2] [--episode-steps 125] [--batch 128]
+        [--rounds 20] [--threads 1] [--out results/bench/buffer_memory]
 
 The same synthetic transitions (84x84 RGB frames and masks, frame stack 3, ``--workers`` env streams of
 episodes of ``--episode-steps`` steps) go into each layout, on memmap files in a temporary folder on disk:
 
-- ``stacked``: the buffer before issue 11 (``TensorDictReplayBuffer`` over ``LazyMemmapStorage``): current and
+- ``stacked``: the buffer before the frame-stack storage (``TensorDictReplayBuffer`` over ``LazyMemmapStorage``): current and
   next 9-channel stacks and 3-channel masks;
 - ``frames-once``: ``make_replay_buffer`` (``torchrl_pqda.data``): one frame and mask per step, stacks gathered
   by index;
@@ -25,19 +25,18 @@ compare the ratios, not the milliseconds. Writes ``<out>.md`` and ``<out>.json``
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import warnings
 from pathlib import Path
 
 import torch
-from _timing import env_prefix, time_round_robin, write_results  # bench/_timing.py, beside this script
 from tensordict import TensorDict
 from torchrl.data import LazyMemmapStorage, ReplayBuffer, TensorDictReplayBuffer
 from torchrl.data.replay_buffers.samplers import SliceSampler
 from torchrl.envs import CatFrames
 from torchrl.envs.transforms import NextStateReconstructor
 
+from bench._timing import bench_command, time_round_robin, write_results
 from torchrl_pqda.data import make_replay_buffer
 
 K = 3  # frame stack
@@ -128,11 +127,11 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=128)
     parser.add_argument("--rounds", type=int, default=20)
     parser.add_argument("--threads", type=int, default=1)
-    parser.add_argument("--out", default="results/buffer/memory")
+    parser.add_argument("--out", default="results/bench/buffer_memory")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     warnings.filterwarnings("ignore", message="The last dimension of the tensordict should be marked as 'time'")
-    command = env_prefix() + "python " + " ".join(sys.argv)
+    command = bench_command()
     data = synthetic_streams(args.workers, args.steps, args.episode_steps)
     transitions = args.workers * args.steps
     rows, fns = [], {}

@@ -11,7 +11,7 @@ on a shared machine disturb less than the rate. Other processes share these CPUs
 absolute figures; the load average is written at the start, after each round and at the end.
 
 Usage:
-    python bench/collect_speed.py --threads 1 --steps 64 --rounds 3 --out results/bench/collect_speed
+    python -m bench.collect_speed --threads 1 --steps 64 --rounds 3 --out results/bench/collect_speed
 """
 
 from __future__ import annotations
@@ -19,16 +19,14 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import shlex
 import statistics
-import sys
 import time
 from pathlib import Path
 
 import torch
-from _timing import env_prefix, write_results  # bench/_timing.py, beside this script
 from hydra import compose, initialize_config_dir
 
+from bench._timing import bench_command, write_results
 from torchrl_pqda.runner.factories import make_agent, make_collector, make_train_env
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -100,7 +98,7 @@ def main() -> None:
                 "cpu_ratio": statistics.median(cpu[w]) / base_cpu,
                 "speedup_per_round": [a / b for a, b in zip(times[variants[0]], times[w], strict=True)]}
             for w in variants}
-    command = env_prefix() + "python " + " ".join(map(shlex.quote, sys.argv))
+    command = bench_command()
     loads["end"] = loadavg()
     load_text = ", ".join(f"{x:.1f}" for x in loads["rounds"])
     lines = [

@@ -6,22 +6,20 @@ Episode reset time (recolouring + texture upload, clip choice) is measured separ
 and a JSON file, with the command at the top.
 
 Usage:
-    python bench/distraction_speed.py --task walker-walk --steps 60 --rounds 3 \
-        --dmcgb-root ../shared/data/dmcgb --out results/envs/distraction_speed
+    python -m bench.distraction_speed --task walker-walk --steps 60 --rounds 3 \
+        --dmcgb-root ../shared/data/dmcgb --out results/bench/distraction_speed
 """
 
 from __future__ import annotations
 
 import argparse
 import platform
-import shlex
 import statistics
-import sys
 import time
 
 import torch
-from _timing import write_results  # bench/_timing.py, beside this script
 
+from bench._timing import bench_command, write_results
 from torchrl_pqda.envs import make_env
 from torchrl_pqda.envs.looks import modes_from_arg
 from torchrl_pqda.evaluation.sources import EvalSources
@@ -57,9 +55,9 @@ def main() -> None:
     p.add_argument("--resets", type=int, default=3)
     p.add_argument("--render-quality", default="standard", choices=["standard", "fast"])
     p.add_argument("--dmcgb-root", default=None, help="DMC-GB data root (video_easy/, video_hard/, colours)")
-    p.add_argument("--out", default="results/envs/distraction_speed")
+    p.add_argument("--out", default="results/bench/distraction_speed")
     args = p.parse_args()
-    command = "python " + " ".join(shlex.quote(a) for a in sys.argv)
+    command = bench_command()
 
     modes = modes_from_arg(args.modes)
     if "train" not in modes:

@@ -8,7 +8,7 @@ construction. The estimate multiplies the CPU figures out for ``--plan-runs`` x 
 (plus one policy load and one env build per run and mode) and divides by ``--plan-jobs`` parallel processes: a
 floor that holds when nothing else shares the cores. Writes ``<out>.md`` and ``<out>.json`` with the load average.
 
-    python bench/eval_cost.py --ckpt results/policies/cartpole-swingup/pqda-s0.pt --threads 1 --rounds 3
+    python -m bench.eval_cost --ckpt results/policies/cartpole-swingup/pqda-s0.pt --threads 1 --rounds 3
     # before the study's policies exist, a smoke export of the same shape (budget=cpu), e.g.:
     FRAMES=2000 CKPT_EVERY=1000 PRESETS=sac SEEDS=3 OUT=runs/smoke-study recipes/study.sh
     python recipes/export_policy.py runs/smoke-study/sac-s3 --out-dir runs/smoke-study-policies
@@ -19,13 +19,12 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
-import sys
 import time
 
 import torch
-from _timing import env_prefix, write_results  # bench/_timing.py, beside this script
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from bench._timing import bench_command, write_results
 from torchrl_pqda.data.dmcgb import find_root
 from torchrl_pqda.envs.looks import CVDMC_MODES, DMCGB_MODES, modes_from_arg
 from torchrl_pqda.evaluation import TEST_SEED_OFFSET, mode_env_factory
@@ -49,7 +48,7 @@ def main() -> None:
     p.add_argument("--plan-runs", type=int, default=9)
     p.add_argument("--plan-episodes", type=int, default=30)
     p.add_argument("--plan-jobs", type=int, default=2)
-    p.add_argument("--out", default="results/study/eval_cost")
+    p.add_argument("--out", default="results/bench/eval_cost")
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     root = args.dmcgb_root or find_root()
@@ -85,7 +84,7 @@ def main() -> None:
                 "wall_hours_floor": cpu_total / 3600 / args.plan_jobs,
                 "wall_hours_at_this_load": args.plan_runs * sum(args.plan_episodes * r["wall_s"] + r["build_wall_s"]
                                                                 for r in per_mode.values()) / 3600 / args.plan_jobs}
-    command = f"{env_prefix()}python bench/eval_cost.py " + " ".join(sys.argv[1:])
+    command = bench_command()
     lines = [f"`{command}`", "",
              (f"Policy {args.ckpt} ({cfg['env']['task']}, {cfg['env']['image_size']} px, render "
              f"{cfg['env'].get('render_quality')}, action repeat {cfg['env'].get('action_repeat')}); DMC-GB data "

@@ -19,10 +19,10 @@ fi
   > "$RESULTS/device.txt" 2>&1
 status=0
 # 1. updates: fp32 (NCHW) against bf16 + channels-last, each preset, plus the encoder alone and the bound
-$PY bench/update_speed.py --device cuda --precision bf16 --rounds 20 --e2e-steps 0 --out "$RESULTS/update" \
+$PY -m bench.update_speed --device cuda --precision bf16 --rounds 20 --e2e-steps 0 --out "$RESULTS/update" \
   > "$RESULTS/update.log" 2>&1 || status=1
 # 2. end to end (collect with masks, store, sample + augment, update): fp32 against bf16, pqda, the cpu budget
-$PY bench/update_speed.py --device cuda --precision bf16 --rounds 1 --skip-naive --e2e-steps 64 --e2e-threads 0 \
+$PY -m bench.update_speed --device cuda --precision bf16 --rounds 1 --skip-naive --e2e-steps 64 --e2e-threads 0 \
   --out "$RESULTS/end_to_end" > "$RESULTS/end_to_end.log" 2>&1 || status=1
 # 3. five minutes of training (default preset and budget, precision=auto: bf16 on a GPU that has it)
 timeout -s INT 300 $PY recipes/pqda_sac.py device=cuda precision=auto run_dir="$RESULTS/train_5min" \

@@ -6,17 +6,16 @@ only script). For the other tasks this measures the ground-truth foreground frac
 ``--steps`` uniformly random agent steps each, at 84x84, the benchmark's rendering (``render_quality=standard``).
 Writes ``<out>.md`` and ``<out>.json``.
 
-    python bench/gt_mask_fraction.py --steps 100 --seeds 2
+    python -m bench.gt_mask_fraction --steps 100 --seeds 2
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 
 import torch
-from _timing import env_prefix, write_results  # bench/_timing.py, beside this script
 
+from bench._timing import bench_command, write_results
 from torchrl_pqda.envs import make_env
 from torchrl_pqda.envs.tasks import TASKS
 from torchrl_pqda.transforms import GTMaskTransform
@@ -39,7 +38,7 @@ def main() -> None:
             fractions.append(env.rollout(args.steps)["next", "mask"].float().mean().item())
             env.close()
         rows.append({"task": task, "fraction": sum(fractions) / len(fractions), "per_seed": fractions})
-    command = env_prefix() + "python " + " ".join(sys.argv)
+    command = bench_command()
     setting = (f"Ground-truth foreground fraction, {args.seeds} episodes x {args.steps} random agent steps, 84x84, "
                "standard rendering.")
     lines = [f"`{command}`", "", setting, "", "| task | fraction | per episode |", "|---|---:|---|",

@@ -7,7 +7,7 @@
 Each is timed with glibc's default allocator settings and with ``MALLOC_MMAP_THRESHOLD_=4000000000`` (what the
 Makefile exports): the script runs itself once per setting, one torch thread, round-robin medians.
 
-    python bench/implementation_choices.py [--batch 128] [--rounds 5] [--out results/bench]
+    python -m bench.implementation_choices [--batch 128] [--rounds 5] [--out results/bench]
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ import sys
 from pathlib import Path
 
 import torch
-from _timing import time_round_robin  # bench/_timing.py, beside this script
 
+from bench._timing import bench_command, time_round_robin
 from torchrl_pqda.modules import PixelEncoder
 from torchrl_pqda.transforms.fbda import masked_select
 
@@ -67,7 +67,8 @@ def main() -> None:
         env = {k: v for k, v in os.environ.items() if k != "MALLOC_MMAP_THRESHOLD_"}
         if value is not None:
             env["MALLOC_MMAP_THRESHOLD_"] = value
-        cmd = [sys.executable, __file__, "--child", "--batch", str(args.batch), "--rounds", str(args.rounds)]
+        cmd = [sys.executable, "-m", "bench.implementation_choices", "--child", "--batch", str(args.batch),
+               "--rounds", str(args.rounds)]
         seconds[name] = json.loads(subprocess.run(cmd, env=env, check=True, capture_output=True, text=True)
                                    .stdout.strip().splitlines()[-1])
     ratios = {
@@ -77,7 +78,7 @@ def main() -> None:
         }
         for name, t in seconds.items()
     }
-    cmd = "python " + " ".join(sys.argv)
+    cmd = bench_command()
     lines = [f"Command: `{cmd}`", "",
              (f"torch {torch.__version__}, 1 thread, batch {args.batch} (encoder: 9 x 84 x 84 uint8 frames, "
               f"forward + backward; select: [{args.batch}, 3, 3, 84, 84] uint8), median of {args.rounds} "

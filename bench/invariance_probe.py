@@ -6,7 +6,7 @@ action gap, for the policy's own training augmentation, video_hard clips pasted 
 (one frame for the stack: ``still``; consecutive frames: ``moving``) and the test looks rendered from the same
 seed and actions. Writes ``<out>.md`` and ``<out>.json``.
 
-    python bench/invariance_probe.py results/policies/cartpole-swingup/*.pt --out results/probe/study
+    python -m bench.invariance_probe results/policies/cartpole-swingup/*.pt --out results/probe/study
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ import time
 from pathlib import Path
 
 import torch
-from _timing import write_results  # bench/_timing.py, beside this script
 
+from bench._timing import bench_command, write_results
 from torchrl_pqda.data.dmcgb import find_root
 from torchrl_pqda.evaluation import mode_env_factory
 from torchrl_pqda.evaluation.probe import make_probe
@@ -57,8 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     for r in rows:
         cells = [f"{r[f'ratio_{v}']:.2f} ({r[f'action_gap_{v}']:.2f})" if f"ratio_{v}" in r else "-" for v in views]
         lines.append(f"| {r['preset']}-s{r['seed']} | " + " | ".join(cells) + " |")
-    command = f"python bench/invariance_probe.py {' '.join(args.policies)} --looks {args.looks} --steps {args.steps}"
-    lines += ["", f"    {command} --out {args.out}"]
+    lines += ["", f"    {bench_command(argv)}"]
     write_results(args.out, {"root": str(shown), "looks": looks, "steps": args.steps, "rows": rows}, lines)
     return 0
 

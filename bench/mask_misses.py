@@ -8,19 +8,18 @@ them, the share of the bin's pixels that are agent, and the bin's change rate (c
 statistic at the end of the stream, mean over seeds). A bin that is nearly all agent but has a low change rate is
 an agent part the motion cue cannot see (a part that never moves).
 
-    python bench/mask_misses.py --frames runs/mask_frames --setting dmcgb --task finger-spin
+    python -m bench.mask_misses --frames runs/mask_frames --setting dmcgb --task finger-spin
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
-from _timing import write_results  # bench/_timing.py, beside this script
-from mask_quality import SETTINGS, stream, stream_seed
 
+from bench._timing import bench_command, write_results
+from bench.mask_quality import SETTINGS, stream, stream_seed
 from torchrl_pqda.transforms.mask_models import ColourChangeModel
 
 
@@ -73,7 +72,7 @@ def main(argv: list[str] | None = None) -> None:
             "recall": round(1 - missed[b] / max(agent[b], 1), 3), "agent_share_of_bin": round(agent[b] / seen[b], 3),
             "change_rate": round(float(rate[b]), 4),
         })
-    command = f"python bench/mask_misses.py {' '.join(sys.argv[1:] if argv is None else argv)}"
+    command = bench_command(argv)
     lines = [f"`{command}`", "",
              (f"{args.task}, {what}, {args.seeds} seeds: the colour bins whose agent pixels `colour_change` misses "
              f"most (pooled over seeds and scored frames; all missed agent pixels cost "

@@ -7,9 +7,9 @@ IoU pooled over the stream's frames after the first ``--skip``. Reported per tas
 worst over the seeds below ``--held-out`` and over those from it (a configuration chosen on the first seeds is
 checked on the rest), the mean, and the worst when the first episode is left out (a cold model: what has not moved
 yet is not found). Replays only, no rendering: ``--frames`` must hold the recorded streams (run
-``bench/mask_quality.py --frames DIR --seeds N`` first).
+``python -m bench.mask_quality --frames DIR --seeds N`` first).
 
-    python bench/mask_params.py --frames runs/mask_frames --seeds 9 --held-out 6 \\
+    python -m bench.mask_params --frames runs/mask_frames --seeds 9 --held-out 6 \\
         --configs '{"before": {"min_rate": 0, "rate_power": 1}, "now": {}}'
 """
 
@@ -17,14 +17,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import shlex
-import sys
 from pathlib import Path
 
 import numpy as np
-from _timing import write_results  # bench/_timing.py, beside this script
-from mask_quality import SETTINGS, stream, stream_path, stream_seed
 
+from bench._timing import bench_command, write_results
+from bench.mask_quality import SETTINGS, stream, stream_path, stream_seed
 from torchrl_pqda.transforms.mask_models import ColourChangeModel
 
 
@@ -75,7 +73,7 @@ def main(argv: list[str] | None = None) -> None:
                 seed = stream_seed(s, i)
                 if not stream_path(args.frames, setting, task, seed, episodes, steps).exists():
                     raise SystemExit(f"{setting} {task} seed {seed} is not recorded in {args.frames}: run "
-                                     f"bench/mask_quality.py --frames {args.frames} --seeds {args.seeds} first")
+                                     f"python -m bench.mask_quality --frames {args.frames} --seeds {args.seeds} first")
                 frames, gts, episode, _ = stream(args.frames, setting, task, seed, episodes, steps, action_repeat)
                 frames = np.ascontiguousarray(frames.permute(0, 2, 3, 1).numpy())
                 gts, episode = gts.numpy().astype(bool), episode.numpy()
@@ -90,7 +88,7 @@ def main(argv: list[str] | None = None) -> None:
                     "worst_from_episode_2": round(float(later.min()), 4),
                 }
             print(setting, task, {n: results[n][f"{setting} {task}"]["worst"] for n in configs}, flush=True)
-    command = f"python bench/mask_params.py {shlex.join(sys.argv[1:] if argv is None else argv)}"
+    command = bench_command(argv)
     lines = [f"`{command}`", "",
              (f"`colour_change` (`ColourChangeModel`) per configuration, on the streams of `bench/mask_quality.py` "
               f"({args.seeds} seeds per task; IoU pooled over each stream after its first {args.skip} frames). "

@@ -24,22 +24,21 @@ gave) and the ratio to ``mog2`` (OpenCV's MOG2, the paper's mask). The load aver
 ``--frames DIR`` keeps the recorded streams (frames, ground truth, episode index): a rerun reads them instead
 of rendering again, so it scores and times the very same frames.
 
-    python bench/mask_quality.py --threads 1 --seeds 9 --frames runs/mask_frames  # results/masks/quality.{md,json}, grid.png
+    python -m bench.mask_quality --threads 1 --seeds 9 --frames runs/mask_frames  # results/masks/quality.{md,json}, grid.png
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
-from _timing import env_prefix, write_results  # bench/_timing.py, beside this script
 from tensordict import TensorDict
 
+from bench._timing import bench_command, write_results
 from torchrl_pqda.envs import make_env, pixel_physics
 from torchrl_pqda.transforms import GMMMaskTransform, GTMaskTransform
 from torchrl_pqda.transforms.gt_mask import segmentation_mask
@@ -241,9 +240,8 @@ def main(argv: list[str] | None = None) -> None:
     cost = {m: {"ms_per_frame": round(ms[m]["wall_min"], 3), "cpu_ms_per_frame": round(ms[m]["cpu_min"], 3),
                 "loaded_ms_per_frame": round(ms[m]["wall_all"], 3),
                 f"ratio_to_{BASELINE}": round(ms[m]["wall_min"] / ms[BASELINE]["wall_min"], 2)} for m in methods}
-    argv_used = sys.argv[1:] if argv is None else argv
     meta = {
-        "command": f"{env_prefix()}python bench/mask_quality.py {' '.join(argv_used)}".strip(),
+        "command": bench_command(argv),
         "seeds": args.seeds, "episodes": args.episodes, "steps_per_episode": args.steps,
         "robot_episodes": args.robot_episodes, "warmup_frames_skipped": args.skip, "policy": "uniform random",
         "render_quality": "standard", "image_size": 84, "threads": args.threads, "frames_masked": n_frames,

@@ -16,20 +16,19 @@ the methods' decoders (what makes a preset slow). The paper's columns are its Ta
 run (GPU, collection and evaluation included) over SAC's 5.5 h and PQDA's 6.5 h, where it gives one; they are
 context, not the same measure.
 
-    python bench/method_cost.py --threads 1 [--budget paper] [--rounds 3] [--steps 256] [--presets sac pqda ...]
+    python -m bench.method_cost --threads 1 [--budget paper] [--rounds 3] [--steps 256] [--presets sac pqda ...]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import sys
 from pathlib import Path
 
 import torch
-from _timing import env_prefix, time_round_robin, write_results  # bench/_timing.py, beside this script
 from hydra import compose, initialize_config_dir
 
+from bench._timing import bench_command, time_round_robin, write_results
 from torchrl_pqda.data.replay import select_stored
 from torchrl_pqda.objectives.sgqn import SGQNAttributionLoss
 from torchrl_pqda.runner.factories import make_agent, make_buffer, make_train_env
@@ -159,7 +158,7 @@ def main() -> None:
             f"{k}_vs_{b}": v for b in BASELINES for k, v in (
                 ("update", upd[name] / upd[b]), ("sample_plus_update", (upd[name] + smp[name]) / (upd[b] + smp[b])),
                 ("paper_run_time", None if hours is None else hours / PAPER_HOURS[b]))}, **shapes[name]}
-    cmd = env_prefix() + "python " + " ".join(sys.argv)
+    cmd = bench_command()
     fmt_load = "; ".join(f"{k} {' '.join(f'{x:.1f}' for x in v)}" for k, v in load.items())
 
     def ratio(x):

@@ -15,7 +15,7 @@ beyond them that keeps its sign is a bias that bf16 puts into training. At the e
 are also evaluated in each precision on ``--check-batches`` fresh batches, nothing stepped: the signed change
 bf16 makes to the consistency term and its gradient for the same weights and batch.
 
-    python bench/precision_drift.py --threads 1 [--updates 200] [--window 25] [--out results/bench]
+    python -m bench.precision_drift --threads 1 [--updates 200] [--window 25] [--out results/bench]
 """
 
 from __future__ import annotations
@@ -25,16 +25,15 @@ import copy
 import json
 import os
 import shutil
-import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 import torch
-from _timing import env_prefix  # bench/_timing.py, beside this script
 from hydra import compose, initialize_config_dir
 from torchrl.collectors import Collector
 
+from bench._timing import bench_command
 from torchrl_pqda.data.replay import select_stored
 from torchrl_pqda.modules import PixelEncoder
 from torchrl_pqda.runner.factories import make_agent, make_buffer, make_train_env
@@ -148,7 +147,7 @@ def write(args, history: dict[str, list[dict]], same: dict) -> None:
     windows = range(0, args.updates, args.window)
     means = {name: {t: [float(np.mean([m[t] for m in h[w:w + args.window]])) for w in windows] for t in TERMS}
              for name, h in history.items()}
-    cmd = env_prefix() + "python " + " ".join(sys.argv)
+    cmd = bench_command()
     lines = [f"Command: `{cmd}`", "",
              (f"torch {torch.__version__}, {torch.get_num_threads()} threads; PQDA (the default config: batch 64), "
               f"{args.updates} updates on the same batches from the same initial weights, {args.steps} random-policy "

@@ -11,7 +11,7 @@ alike), so that Q values and TD targets have a trained critic's size, where bf16
 most. As the scale of the noise SGD already lives with, the table also gives how much the fp32 gradient
 changes between two minibatches of the same frames.
 
-    python bench/precision_numerics.py [--batch 128] [--q-offset 300] [--out results/bench]
+    python -m bench.precision_numerics [--batch 128] [--q-offset 300] [--out results/bench]
 """
 
 from __future__ import annotations
@@ -20,13 +20,12 @@ import argparse
 import contextlib
 import copy
 import json
-import sys
 from pathlib import Path
 
 import torch
-from _timing import env_prefix  # bench/_timing.py, beside this script
 from tensordict import TensorDict
 
+from bench._timing import bench_command
 from torchrl_pqda.agents import PixelSAC, SACConfig
 from torchrl_pqda.envs import make_env
 from torchrl_pqda.modules import PixelEncoder
@@ -130,7 +129,7 @@ def main() -> None:
                   f"{full['grad_rel'][g]:.1e} ({full['grad_cos'][g]:.5f}) | {res['minibatch'][g]:.1e} |"
                   for g in GROUPS]
         lines.append("")
-    cmd = env_prefix() + "python " + " ".join(sys.argv)
+    cmd = bench_command()
     head = [f"Command: `{cmd}`", "",
             (f"torch {torch.__version__}, batch {args.batch} of cartpole-swingup frames (random policy), "
              "augmented view a random shift; one PQDA update's loss terms and gradients (critic + PAQC + actor + "

@@ -5,7 +5,7 @@ arch 7.2 fails to import with pandas 3. Run this with a Python that has rliable 
 throwaway venv, from the repository root:
 
     python3 -m venv /tmp/rly-venv && /tmp/rly-venv/bin/pip install rliable "pandas<3"
-    /tmp/rly-venv/bin/python bench/rliable_agreement.py --out results/aggregate/rliable_agreement.json
+    /tmp/rly-venv/bin/python -m bench.rliable_agreement --out results/aggregate/rliable_agreement.json
 
 ``torchrl_pqda/evaluation/aggregate.py`` is loaded from its file (it needs numpy only), so that venv needs no torch.
 The point estimates must agree exactly; the intervals differ by Monte Carlo error only (both 50000 replicates,
@@ -17,15 +17,16 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import rliable.library as rly
 from rliable import metrics
 
+from bench._timing import bench_command
+
 ROOT = Path(__file__).resolve().parents[1]
-spec = importlib.util.spec_from_file_location("aggregate", ROOT / "torchrl_pqda" / "aggregate.py")
+spec = importlib.util.spec_from_file_location("aggregate", ROOT / "torchrl_pqda" / "evaluation" / "aggregate.py")
 aggregate = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(aggregate)
 
@@ -50,7 +51,7 @@ def main() -> None:
     p.add_argument("--reps", type=int, default=50_000)
     p.add_argument("--out", default="results/aggregate/rliable_agreement.json")
     args = p.parse_args()
-    out = {"command": "python " + " ".join(sys.argv), "reps": args.reps, "cases": {}}
+    out = {"command": bench_command(), "reps": args.reps, "cases": {}}
     for name, scores in cases().items():
         def func(x):
             return np.array([metrics.aggregate_iqm(x)])

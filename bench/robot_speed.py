@@ -7,21 +7,20 @@ repeat of physics steps and one render. The physics alone (no render) is timed t
 the command at the top.
 
 Usage:
-    python bench/robot_speed.py --steps 40 --rounds 3 --out results/robot/speed.md
+    python -m bench.robot_speed --steps 40 --rounds 3 --out results/bench/robot_speed.md
 """
 
 from __future__ import annotations
 
 import argparse
 import platform
-import shlex
 import statistics
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from bench._timing import bench_command
 from torchrl_pqda.envs import make_env
 from torchrl_pqda.envs.robot import load
 
@@ -58,7 +57,7 @@ def main() -> None:
     p.add_argument("--qualities", default="standard,fast")
     p.add_argument("--steps", type=int, default=40)
     p.add_argument("--rounds", type=int, default=3)
-    p.add_argument("--out", default="results/robot/speed.md")
+    p.add_argument("--out", default="results/bench/robot_speed.md")
     args = p.parse_args()
 
     tasks = [args.baseline, *args.tasks.split(",")]
@@ -76,7 +75,7 @@ def main() -> None:
     lines = [
         "# Robot tasks: step + render time per agent step",
         "",
-        f"`{shlex.join([Path(sys.executable).name, *sys.argv])}`",
+        f"`{bench_command()}`",
         "",
         (f"{platform.processor() or platform.machine()}, MUJOCO_GL software rendering, 84x84, frame stack 3; "
          f"median of {args.rounds} interleaved rounds of {args.steps} random-action steps; CPUs shared with "

@@ -7,19 +7,18 @@ at a time, and all together, against the agent without them (``base``, DMC-GB's 
 ``PixelSAC.update`` (PQDA's consistency term, an augmented view) per variant per round, round-robin. At 4 conv
 layers / 50-d features (the cpu budget) and 11 / 100 (the paper budget). Writes ``<out>.md`` and ``<out>.json``.
 
-    python bench/sac_details.py --threads 1 [--batch 128] [--rounds 5] [--out results/bench/sac_details]
+    python -m bench.sac_details --threads 1 [--batch 128] [--rounds 5] [--out results/bench/sac_details]
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 
 import torch
-from _timing import env_prefix, time_round_robin, write_results  # bench/_timing.py, beside this script
 from torchrl.data import Bounded
-from update_speed import fake_batch  # bench/update_speed.py, beside this script
 
+from bench._timing import bench_command, time_round_robin, write_results
+from bench.update_speed import fake_batch
 from torchrl_pqda.agents import PixelSAC, SACConfig
 
 BASE = {"actor_projection": "shared", "next_action": "target", "critic_first": False}
@@ -40,7 +39,7 @@ def main() -> None:
     parser.add_argument("--out", default="results/bench/sac_details")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    command = env_prefix() + "python " + " ".join(sys.argv)
+    command = bench_command()
     spec = Bounded(-1, 1, shape=(6,))
     data = fake_batch(args.batch, spec, torch.device("cpu"))
     rows = []

@@ -7,14 +7,13 @@ draw and gather from the pool (``ImageFolderBackground``) and from the stream (`
 ``--update-ms`` between batches, as an update would (the wait is what the update would lose). Writes
 ``<out>.md`` and ``<out>.json``.
 
-    python bench/streaming.py --files 5000 --batch 128 --workers 2 --update-ms 150
+    python -m bench.streaming --files 5000 --batch 128 --workers 2 --update-ms 150
 """
 
 from __future__ import annotations
 
 import argparse
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -22,8 +21,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 import torch
-from _timing import env_prefix, write_results  # bench/_timing.py, beside this script
 
+from bench._timing import bench_command, write_results
 from torchrl_pqda.data.backgrounds import ImageFolderBackground
 from torchrl_pqda.data.streaming import StreamingImageBackground
 
@@ -70,7 +69,7 @@ def main() -> None:
     p.add_argument("--out", default="results/bench/streaming")
     args = p.parse_args()
     torch.set_num_threads(1)
-    command = env_prefix() + "python " + " ".join(sys.argv)
+    command = bench_command()
     with tempfile.TemporaryDirectory() as tmp:
         root, kb = _folder(Path(tmp), args.files, args.side)
         rows = []

@@ -12,8 +12,8 @@
 
 Variants are timed round-robin (one call of each per round) so that load drift hits them alike.
 
-    python bench/update_speed.py --threads 1 [--batch 128] [--rounds 5] [--e2e-steps 64] [--out results/bench]
-    python bench/update_speed.py --device cuda --rounds 20  # on a GPU (bench/gpu_check.sh runs it)
+    python -m bench.update_speed --threads 1 [--batch 128] [--rounds 5] [--e2e-steps 64] [--out results/bench]
+    python -m bench.update_speed --device cuda --rounds 20  # on a GPU (bench/gpu_check.sh runs it)
 """
 
 from __future__ import annotations
@@ -24,16 +24,15 @@ import json
 import os
 import shutil
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import torch
-from _timing import env_prefix, time_round_robin  # bench/_timing.py, beside this script
 from tensordict import TensorDict
 from tensordict.nn import ProbabilisticTensorDictSequential, TensorDictModule, TensorDictSequential
 
+from bench._timing import bench_command, time_round_robin
 from torchrl_pqda.agents import PixelSAC, SACConfig
 from torchrl_pqda.envs import make_env
 from torchrl_pqda.modules import PixelEncoder, make_actor, make_qvalue
@@ -238,7 +237,7 @@ def main() -> None:
 def write(args, t, rows, e2e, repeat, t_compile, load, fast_dtype, device) -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    cmd = env_prefix() + "python " + " ".join(sys.argv)
+    cmd = bench_command()
     fmt_load = "; ".join(f"{k.replace('_', ' ')} {' '.join(f'{x:.1f}' for x in v)}" for k, v in load.items())
     lines = [f"Command: `{cmd}`", "",
              (f"torch {torch.__version__}, {device_name(device)}, {torch.get_num_threads()} threads, batch "

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The three-seed study (issue 19): cartpole-swingup, seeds 0 1 2, presets pqda sac svea, the same frame budget for
+# The three-seed study: cartpole-swingup, seeds 0 1 2, presets pqda sac svea, the same frame budget for
 # every run; JOBS runs at a time, one torch thread each (2 cores here). Each run checkpoints every CKPT_EVERY frames.
 # Re-running this script continues unfinished runs (resume=true) and skips finished ones, so a study longer than
 # one sitting is the same command again.

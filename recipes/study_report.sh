@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The three-seed study's report (issue 19), one command, once recipes/study.sh's runs exist. Re-running it
+# The three-seed study's report, one command, once recipes/study.sh's runs exist. Re-running it
 # continues: policies already exported and evaluated are kept.
 #   0. keeps each finished run's config, csv scalars and log (without its progress bars) under $OUT/logs
 #      (recipes/keep_runs.py): small files, so the report can be rebuilt once the run dirs are gone;
@@ -18,7 +18,7 @@
 #   RUNS=../study/runs/study recipes/study_report.sh      # the study's runs (from a checkout beside /work/study)
 #   RUNS=runs/smoke EPISODES=1 MAX_STEPS=5 OUT=/tmp/report POLICIES=/tmp/report/policies recipes/study_report.sh
 #
-# Cost (results/study/eval_cost.md): 9 runs x 9 modes x 30 episodes = 2430 episodes.
+# Cost (results/bench/eval_cost.md): 9 runs x 9 modes x 30 episodes = 2430 episodes.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RUNS=${RUNS:-runs/study}
@@ -72,6 +72,6 @@ if [ ${#todo[@]} -gt 0 ]; then
 fi
 
 # 3. the tables, curves and wall times
-log "$PY" recipes/aggregate.py "$KEPT" "$OUT/eval" --out "$OUT" --band std --title "three-seed study (issue 19)"
+log "$PY" recipes/aggregate.py "$KEPT" "$OUT/eval" --out "$OUT" --band std --title "three-seed study"
 log "$PY" recipes/keep_runs.py --out "$KEPT" --walltime "$OUT/walltime.md"
 echo "wrote $POLICIES, $OUT (summary.md, final.csv, curves.png, walltime.md, commands.md)"

@@ -1,4 +1,4 @@
-"""Exported policies (issue 19): encoder and actor only, the checkpoint's actions, the size limit, the manifest, and
+"""Exported policies: encoder and actor only, the checkpoint's actions, the size limit, the manifest, and
 ``recipes/eval_cvdmc.py`` evaluating a policy file as it evaluates the checkpoint it came from."""
 
 from __future__ import annotations

@@ -31,10 +31,11 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_pqda.runner.checkpoint import CHECKPOINT, POLICY_FORMAT, load_agent, load_policy, read_checkpoint
 from torchrl_pqda.runner.code_version import code_version
+from torchrl_pqda.runner.run_dir import temporary_name
 
 __all__ = ["MAX_BYTES", "export_policy", "policy_manifest", "read_weights", "update_manifest"]
 
-MAX_BYTES = 8 * 2**20  # 8 MB: the largest exported policy file (issue 19)
+MAX_BYTES = 8 * 2**20  # 8 MB: the largest exported policy file (published policies stay small)
 DTYPES = {"bf16": torch.bfloat16, "fp32": torch.float32}
 VERSION = 1
 PROBE_FRAMES = 4  # fixed frames an export is checked on
@@ -171,7 +172,7 @@ def export_policy(source: str | os.PathLike, out: str | os.PathLike, *, dtype: s
                          f"({manifest['weights']} weights), over the limit of {max_bytes / 2**20:.2f} MB: "
                          f"{'store it in bf16 (dtype=bf16), or ' if dtype != 'bf16' else ''}raise max_bytes.")
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f"{out.name}.tmp")
+    tmp = temporary_name(out)
     tmp.write_bytes(data)
     try:
         rebuilt, _ = load_policy(tmp)
@@ -196,7 +197,7 @@ def update_manifest(path: str | os.PathLike, entry: dict) -> Path:
     path = Path(path)
     entries = json.loads(path.read_text()) if path.is_file() else {}
     entries[entry["file"]] = entry
-    tmp = path.with_name(f"{path.name}.tmp")
+    tmp = temporary_name(path)
     tmp.write_text(json.dumps(dict(sorted(entries.items())), indent=1, default=str) + "\n")
     tmp.replace(path)
     return path

@@ -1,6 +1,6 @@
 """Agent regression: two updates of a seeded pixel SAC agent give the metrics and weights recorded at commit
 eebd2c7 (before the agent moved out of ``modules/``), so the move changed no behaviour; with the SAC details of
-that time (``LEGACY_CONFIG``; DMControl-GB's are the defaults since issue 11), which stay reachable by config."""
+that time (``LEGACY_CONFIG``; DMControl-GB's are the defaults now), which stay reachable by config."""
 
 import pytest
 import torch

@@ -1,22 +1,17 @@
 """bench/mask_quality.py: a task's streams are the same whichever --tasks picks, so a subset reproduces the full run."""
 
-import importlib.util
-import sys
+import importlib
 from pathlib import Path
 
 import pytest
 
-BENCH = Path(__file__).parents[2] / "bench"
+ROOT = Path(__file__).parents[2]
 
 
 @pytest.fixture
 def mask_quality(monkeypatch):
-    monkeypatch.syspath_prepend(str(BENCH))  # its own imports (_timing) sit beside it
-    spec = importlib.util.spec_from_file_location("mask_quality", BENCH / "mask_quality.py")
-    module = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "mask_quality", module)
-    spec.loader.exec_module(module)
-    return module
+    monkeypatch.syspath_prepend(str(ROOT))  # the benches are the package bench/, run from the repository root
+    return importlib.import_module("bench.mask_quality")
 
 
 class Recorded(Exception):

@@ -1,4 +1,4 @@
-"""The robot tasks (issue 7): staged rewards on hand-placed states, control, looks vs GT masks, specs, workers."""
+"""The robot tasks: staged rewards on hand-placed states, control, looks vs GT masks, specs, workers."""
 
 import numpy as np
 import pytest

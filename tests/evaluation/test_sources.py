@@ -1,4 +1,4 @@
-"""Evaluation integrity (issue 12): test sources disjoint from training sources, one clip set per video level,
+"""Evaluation integrity: test sources disjoint from training sources, one clip set per video level,
 clips walked in order from the first episode, and every results table naming the source of each mode."""
 
 from __future__ import annotations

@@ -557,11 +557,11 @@ def test_a_failed_save_names_the_path_and_leaves_the_previous_pair_whole(tmp_pat
 
     with monkeypatch.context() as mp:
         mp.setattr(fsb, "check_disk_space", no_room)
-        with pytest.raises(OSError, match=r"saving the replay buffer to .*buffer-000002\.tmp.* failed: not enough"):
+        with pytest.raises(OSError, match=r"saving the replay buffer to .*buffer-000002\.\d+\.tmp.* failed: not enough"):
             save_run(tmp_path, agent, {"env": {"image_size": 84}}, RunCounters(frames=7), buffer)
     with monkeypatch.context() as mp:
         mp.setattr(ckpt_module.torch, "save", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("basic_ios::clear")))
-        with pytest.raises(OSError, match=r"writing the checkpoint .*checkpoint\.pt\.tmp.* MB free there"):
+        with pytest.raises(OSError, match=r"writing the checkpoint .*checkpoint\.pt\.\d+\.tmp.* MB free there"):
             save_run(tmp_path, agent, {"env": {"image_size": 84}}, RunCounters(frames=7), buffer)
     assert not list(tmp_path.glob("*.tmp"))  # no partial files beside the previous pair
     fresh = make_replay_buffer(16, 2)

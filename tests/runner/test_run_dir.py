@@ -47,6 +47,18 @@ def test_only_a_run_that_never_checkpointed_is_cleared(tmp_path):
     (mine / "config.yaml").write_text("seed: 0\n")
     (mine / "notes.txt").write_text("mine")
     assert restart_unsaved_run(mine) == [] and (mine / "notes.txt").exists()
+    killed = tmp_path / "killed"  # killed during its first save: the save's temporary files go too
+    (killed / "buffer-000001.4242.tmp").mkdir(parents=True)
+    (killed / "config.yaml").write_text("seed: 0\n")
+    (killed / "checkpoint.pt.4242.tmp").write_bytes(b"half")
+    assert restart_unsaved_run(killed) == ["buffer-000001.4242.tmp", "checkpoint.pt.4242.tmp", "config.yaml"]
+
+
+def test_two_processes_saving_one_checkpoint_never_share_a_temporary_file(tmp_path):
+    code = "import sys; from torchrl_pqda.runner.run_dir import temporary_name; print(temporary_name(sys.argv[1]))"
+    names = {subprocess.run([sys.executable, "-c", code, str(tmp_path / "checkpoint.pt")], capture_output=True,
+                            text=True, check=True).stdout.strip() for _ in range(2)}
+    assert len(names) == 2 and all(n.endswith(".tmp") and "checkpoint.pt." in n for n in names)
 
 
 def _recipe(run_dir, *overrides, **kw):

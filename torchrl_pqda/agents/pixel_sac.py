@@ -118,7 +118,7 @@ class SACConfig:
     next_action: Literal["target", "online"] = "target"  # online (DMC-GB): the TD target's action, online encoder
 
 
-#: what checkpoints saved before these fields existed were trained with (issue 11 made DMC-GB's the defaults)
+#: what checkpoints saved before these fields existed were trained with (DMC-GB's settings became the defaults later)
 LEGACY_CONFIG = {"init": "torch", "log_std_bounds": None, "pixel_offset": -0.5, "last_conv_relu": True,
                  "critic_first": False, "actor_projection": "shared", "next_action": "target"}
 

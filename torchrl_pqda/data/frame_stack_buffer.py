@@ -21,7 +21,7 @@ them):
 The layout follows DrQ-v2's ``EfficientReplayBuffer`` (facebookresearch/drqv2, ``np_replay_buffer.py``), which
 gathers ``frame_stack`` previous frames by index; its episode-start padding there is ``frame_stack`` stored
 copies of the first frame, here one row and clamped indices. Why not TorchRL's own pieces: see
-``results/buffer/memory.md`` (``bench/buffer_memory.py``).
+``results/bench/buffer_memory.md`` (``bench/buffer_memory.py``).
 """
 
 from __future__ import annotations

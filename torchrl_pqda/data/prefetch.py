@@ -1,4 +1,4 @@
-"""Batches sampled ahead in a background thread, each batch's randomness fixed by its number (issue 14, item 3).
+"""Batches sampled ahead in a background thread, each batch's randomness fixed by its number.
 
 TorchRL's ``ReplayBuffer(prefetch=n)`` samples in ``n`` threads that draw the indices and the augmentations when
 they run, so a batch depends on thread timing: how many rows an ``extend`` had written before the thread ran,

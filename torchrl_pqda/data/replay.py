@@ -3,7 +3,7 @@ sampling.
 
 A stored row holds one frame per stacked key, plus the transition's action and outcome: at 84x84 an RGB frame
 is 21168 bytes and a mask 7056, so a transition costs 28 kB with masks, where storing the current and next
-stacks (frame stack 3) cost 169 kB (``results/buffer/memory.md``). The layout and its components are in
+stacks (frame stack 3) cost 169 kB (``results/bench/buffer_memory.md``). The layout and its components are in
 :mod:`torchrl_pqda.data.frame_stack_buffer`.
 """
 

@@ -41,7 +41,7 @@ RenderQuality = Literal["standard", "fast"]
 
 def set_fast_rendering(physics) -> None:
     """Turn off shadows, reflections and anti-aliasing: faster software rendering (how much depends on the scene;
-    ``bench/robot_speed.py`` measures both qualities, ``results/robot/speed.md``).
+    ``bench/robot_speed.py`` measures both qualities, ``results/bench/robot_speed.md``).
 
     Frames rendered this way are not comparable with published DMControl-GB numbers.
     """

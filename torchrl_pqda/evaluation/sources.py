@@ -1,7 +1,7 @@
 """Where an evaluation's test data comes from, written into its results, and checked against what training used.
 
 An evaluation result means what its table says only if the table says what the test modes showed, and if they
-never showed what the agent trained on (issue 12):
+never showed what the agent trained on:
 
 - :class:`EvalSources`: the clip set of each video level and the colour file of each colour level: DMControl-GB's
   data root (``video_easy/``, ``video_hard/``, ``color_easy.pt``, ``color_hard.pt``, as
@@ -29,7 +29,7 @@ __all__ = ["DMCGB_CLIPS", "EvalSources", "check_disjoint", "sources_table", "tra
 
 #: How many clips DMControl-GB has per video level (``video_easy/video0-9``, ``video_hard/video0-99``).
 DMCGB_CLIPS = {"video_easy": 10, "video_hard": 100}
-#: The augmentations that pasted ``augment.background`` in configs from before ``augment.kinds`` (issue 10).
+#: The augmentations that pasted ``augment.background`` in configs from before ``augment.kinds``.
 _LEGACY_BACKGROUND_AUGMENTS = ("fbda", "bg_only", "overlay")
 
 

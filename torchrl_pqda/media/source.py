@@ -42,7 +42,7 @@ Kind = Literal["images", "videos", "frames"]
 
 #: The files of ``skimage/data`` that are real photographs (scenes, objects, textures, sky): the synthetic test
 #: patterns (chessboard, color wheel, phantom, logo, horse silhouette, text pages) are left out on purpose. They
-#: are split in two disjoint sets (issue 12): the embedded *training* backgrounds of the augmentations
+#: are split in two disjoint sets: the embedded *training* backgrounds of the augmentations
 #: (:data:`SKIMAGE_TRAIN_PHOTOS`) and the embedded *test* videos of the video looks (:data:`SKIMAGE_TEST_PHOTOS`),
 #: so that an evaluation without a video folder never shows a photograph an augmentation trained on. The two
 #: motorcycle photographs are one stereo pair (nearly the same picture): they stay on one side.

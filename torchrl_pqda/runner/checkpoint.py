@@ -34,6 +34,7 @@ from torchrl_pqda.data.prefetch import sampling_generators
 from torchrl_pqda.precision import Precision
 from torchrl_pqda.runner.code_version import code_version
 from torchrl_pqda.runner.counters import RunCounters
+from torchrl_pqda.runner.run_dir import temporary_name
 from torchrl_pqda.runner.run_logs import EVALUATED
 
 __all__ = [
@@ -224,14 +225,15 @@ def set_rng_state(state: dict) -> None:
 
 # --------------------------------------------------------------------------------------------- run checkpoints
 def _generation_of(name: str) -> int | None:
-    stem = name.removesuffix(".tmp")
+    stem = name.split(".", 1)[0]  # buffer-<g>, buffer-<g>.tmp (older runs), buffer-<g>.<pid>.tmp
     if not stem.startswith(BUFFER_PREFIX) or not stem[len(BUFFER_PREFIX):].isdigit():
         return None
     return int(stem[len(BUFFER_PREFIX):])
 
 
 def _buffer_folders(run_dir: Path) -> list[Path]:
-    """Every buffer folder under ``run_dir``: ``buffer-<g>[.tmp]`` and the older layout's ``buffer[.tmp]``."""
+    """Every buffer folder under ``run_dir``: ``buffer-<g>[.<pid>].tmp``, ``buffer-<g>`` and the older layout's
+    ``buffer[.tmp]``."""
     if not run_dir.is_dir():
         return []
     return [p for p in run_dir.iterdir() if p.is_dir() and (_generation_of(p.name) is not None
@@ -252,11 +254,11 @@ def save_run(run_dir: Path, agent: PixelSAC, cfg: dict, counters: RunCounters, r
     ``prefetcher`` (:class:`~torchrl_pqda.data.SeededPrefetcher`), its position in the batch stream too.
 
     A checkpoint and its buffer form one *generation* ``g``, saved in three steps, each atomic, so that a kill
-    at any instant leaves a complete pair (issue 14):
+    at any instant leaves a complete pair:
 
-    1. the buffer is dumped to ``run_dir/buffer-<g>.tmp/`` with a ``generation.json``, then renamed
+    1. the buffer is dumped to ``run_dir/buffer-<g>.<pid>.tmp/`` with a ``generation.json``, then renamed
        ``buffer-<g>/``;
-    2. ``checkpoint.pt.tmp`` (generation ``g``, naming ``buffer-<g>``) is written and renamed over
+    2. ``checkpoint.pt.<pid>.tmp`` (generation ``g``, naming ``buffer-<g>``) is written and renamed over
        ``checkpoint.pt``;
     3. every other buffer folder (the previous generation, leftovers of a killed save) is removed.
 
@@ -269,7 +271,7 @@ def save_run(run_dir: Path, agent: PixelSAC, cfg: dict, counters: RunCounters, r
     buffer_name = None
     if replay_buffer is not None:
         folder = run_dir / f"{BUFFER_PREFIX}{generation:06d}"
-        tmp_folder = folder.with_name(f"{folder.name}.tmp")
+        tmp_folder = temporary_name(folder)
         shutil.rmtree(tmp_folder, ignore_errors=True)
         try:
             replay_buffer.dumps(tmp_folder)  # every buffer goes through its own dumps/loads pair
@@ -281,7 +283,7 @@ def save_run(run_dir: Path, agent: PixelSAC, cfg: dict, counters: RunCounters, r
         tmp_folder.rename(folder)
         buffer_name = folder.name
     path = run_dir / CHECKPOINT
-    tmp = run_dir / f"{CHECKPOINT}.tmp"
+    tmp = temporary_name(run_dir / CHECKPOINT)
     rng = {**rng_state(), "sampling": [g.get_state() for g in sampling_generators(replay_buffer)]}
     extra = {"counters": counters.state_dict(), "rng": rng, "generation": generation, "buffer_dir": buffer_name,
              "code": code_version(),  # the commit (and whether it was dirty) of the code writing this checkpoint
@@ -304,7 +306,7 @@ def record_evaluation(run_dir: str | Path, frames: int) -> None:
     The recipe saves a frame's checkpoint before its evaluation (a failing evaluation then loses nothing); this
     note tells :func:`load_run` that the evaluation after the last checkpoint need not run again.
     """
-    tmp = Path(run_dir) / f"{EVALUATED}.tmp"
+    tmp = temporary_name(Path(run_dir) / EVALUATED)
     tmp.write_text(json.dumps({"frames": int(frames)}))
     tmp.replace(Path(run_dir) / EVALUATED)
 

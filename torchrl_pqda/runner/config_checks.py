@@ -2,14 +2,14 @@
 
 - :func:`validate_config`: every field the recipe's loop reads, before anything is built; a bad value raises a
   :class:`ConfigError` naming the field (and the ``budget.*`` / ``algo.*`` field it comes from), the value and
-  what is allowed (issue 14, item 5).
+  what is allowed.
 - :func:`check_run_dir`: a new run refuses a ``run_dir`` that already holds one (its logs would be appended to),
   a resumed run needs its checkpoint.
 - :func:`preflight`: what only the built objects can tell, also before the first step: every ``eval.modes``
   env builds (its colour and video sources load), and the sampling-time transforms run on a batch shaped like
   the env's (``augment.background`` loads).
 - :func:`check_resume`: ``resume=true`` compares the stored config with the new one; a change of what defines
-  the run raises naming each field, a change of :data:`SAFE_ON_RESUME` is logged (issue 14, item 2).
+  the run raises naming each field, a change of :data:`SAFE_ON_RESUME` is logged.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Stop a diverging run loudly, naming the loss term or the action and the update (issue 14, item 6).
+"""Stop a diverging run loudly, naming the loss term or the action and the update.
 
 Two checks, both cheap:
 

@@ -25,7 +25,7 @@ import socket
 import time
 from pathlib import Path
 
-__all__ = ["PREEMPTED_EXIT", "RUN_OUTPUTS", "Preemption", "hold_run_dir", "restart_unsaved_run"]
+__all__ = ["PREEMPTED_EXIT", "RUN_OUTPUTS", "Preemption", "hold_run_dir", "restart_unsaved_run", "temporary_name"]
 
 LOCK = "run.lock"
 #: exit status of a run stopped by a signal after saving its checkpoint: sysexits' EX_TEMPFAIL ("try again"),
@@ -34,6 +34,18 @@ PREEMPTED_EXIT = 75
 #: what the recipe writes into a run_dir before its first checkpoint (all a stopped run can leave)
 RUN_OUTPUTS = ("config.yaml", "scalars", "texts", "videos", "buffer_scratch", "wandb", "hydra", ".hydra",
                "sweep_job.json", "evaluated.json")
+
+
+def temporary_name(path: str | os.PathLike) -> Path:
+    """Where an atomic write of ``path`` goes before its rename: ``<name>.<pid>.tmp`` beside it, its own for each
+    process, so two writers never write into one temporary file (the rename still decides who wins).
+
+    Examples:
+        >>> temporary_name("runs/a/checkpoint.pt").name == f"checkpoint.pt.{os.getpid()}.tmp"
+        True
+    """
+    path = Path(path)
+    return path.with_name(f"{path.name}.{os.getpid()}.tmp")
 
 
 def _alive(pid: int) -> bool:
@@ -90,17 +102,23 @@ def _release(path: Path, pid: int) -> None:
             path.unlink()
 
 
+def _is_run_output(name: str) -> bool:
+    """One of the recipe's own outputs, or a temporary file of a save that a kill interrupted."""
+    saving = name.endswith(".tmp") and name.startswith(("checkpoint.pt.", "buffer-", "evaluated.json."))
+    return name in RUN_OUTPUTS or saving
+
+
 def restart_unsaved_run(run_dir: str | os.PathLike) -> list[str]:
     """Remove what a run stopped before its first checkpoint left in ``run_dir``; returns the names removed.
 
-    Only a ``run_dir`` with no ``checkpoint.pt`` and nothing but the recipe's own outputs (:data:`RUN_OUTPUTS`)
-    is cleared: a folder holding anything else is left alone (the caller refuses it).
+    Only a ``run_dir`` with no ``checkpoint.pt`` and nothing but the recipe's own outputs (:data:`RUN_OUTPUTS`,
+    and the temporary files of a first save that a kill interrupted) is cleared: a folder holding anything else is left alone (the caller refuses it).
     """
     run_dir = Path(run_dir)
     if not run_dir.is_dir() or (run_dir / "checkpoint.pt").exists():
         return []
     held = [p for p in run_dir.iterdir() if p.name != LOCK]
-    if not any(p.name == "config.yaml" for p in held) or any(p.name not in RUN_OUTPUTS for p in held):
+    if not any(p.name == "config.yaml" for p in held) or not all(_is_run_output(p.name) for p in held):
         return []
     removed = []
     for p in held:

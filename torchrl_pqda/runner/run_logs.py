@@ -16,6 +16,8 @@ import json
 import os
 from pathlib import Path
 
+from torchrl_pqda.runner.run_dir import temporary_name
+
 __all__ = ["CONFIG_FILES", "EVALUATED", "find_config", "find_episode_files", "find_runs", "is_finished",
            "read_episodes", "read_eval_curves", "read_eval_points", "read_run_info", "read_scalars",
            "truncate_csv_logs"]
@@ -192,7 +194,7 @@ def truncate_csv_logs(run_dir: str | os.PathLike, frames: int, evaluated: int) -
         keep = [line for line in lines if _step(line) is None or _step(line) <= limit]
         if len(keep) < len(lines):
             dropped += len(lines) - len(keep)
-            tmp = path.with_name(f"{path.name}.tmp")
+            tmp = temporary_name(path)
             tmp.write_text("".join(f"{line}\n" for line in keep))
             tmp.replace(path)
     return dropped

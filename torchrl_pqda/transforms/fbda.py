@@ -55,7 +55,7 @@ class FBDATransform(SamplingTransform):
     brightness, saturation and hue rotation (in YIQ space) form one per-sample 3x3 colour matrix applied as a
     batched matmul, and contrast is folded in as an offset (see :mod:`torchrl_pqda.transforms.color_jitter`).
     ``jitter="hsv"`` runs the exact RGB -> HSV -> RGB definition instead (an order of magnitude slower on CPU:
-    ``results/augment/speed.md``).
+    ``results/bench/augment_speed.md``).
 
     Data layout (the replay buffer's): the frames ``in_keys[0]`` uint8 ``[*B, 3k, H, W]`` frame-major
     (``[r0, g0, b0, r1, ...]``), the mask ``in_keys[1]`` uint8 (or bool) ``[*B, k, H, W]``, one channel per
