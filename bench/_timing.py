@@ -30,6 +30,17 @@ def bench_command(argv: list[str] | None = None) -> str:
     return env_prefix() + shlex.join(["python", "-m", name, *args])
 
 
+def add_output(parser, folder: str, name: str) -> None:
+    """``--out``, the folder a bench writes to, and ``--name``, the stem of its files there (every bench alike)."""
+    parser.add_argument("--out", default=folder, help=f"folder the results go to (default {folder})")
+    parser.add_argument("--name", default=name, help=f"their file stem: <out>/<name>.md and .json (default {name})")
+
+
+def output_stem(args) -> Path:
+    """``<out>/<name>``: where :func:`write_results` writes a bench's ``.md`` and ``.json``."""
+    return Path(args.out) / args.name
+
+
 def time_round_robin(fns: dict[str, Callable[[], object]], rounds: int, warmup: int = 1) -> dict[str, float]:
     """Median seconds per call of each function, calling each once per round in turn."""
     times: dict[str, list[float]] = {k: [] for k in fns}

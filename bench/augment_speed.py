@@ -1,7 +1,7 @@
 """Time each sampling-time augmentation on a batch of 128 stacked 84x84 frames against one pixel SAC update.
 
 Usage:
-    .venv/bin/python -m bench.augment_speed [--batch 128] [--reps 10] [--out results/bench/augment_speed]
+    .venv/bin/python -m bench.augment_speed [--batch 128] [--reps 10] [--out results/bench]
 
 Both are measured in the same run, round-robin (one update, then each transform once, per round), so that the
 machine's load drifts hit them alike. The update is ``PixelSAC.update`` (pixel SAC, no augmentation). Writes
@@ -16,7 +16,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.data import Bounded
 
-from bench._timing import bench_command, time_round_robin, write_results
+from bench._timing import add_output, bench_command, output_stem, time_round_robin, write_results
 from torchrl_pqda.agents import PixelSAC
 from torchrl_pqda.data.backgrounds import VideoFolderBackground, default_background
 from torchrl_pqda.data.dmcgb import find_root
@@ -55,7 +55,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch", type=int, default=128)
     parser.add_argument("--reps", type=int, default=10)
-    parser.add_argument("--out", default="results/bench/augment_speed")
+    add_output(parser, "results/bench", "augment_speed")
     parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     args = parser.parse_args()
     if args.threads:
@@ -112,7 +112,7 @@ def main() -> None:
         "|---|---:|---:|",
         *(f"| {r['transform']} | {r['ms']:.1f} | {100 * r['ratio_to_update']:.1f}% |" for r in rows),
     ]
-    write_results(args.out, result, lines)
+    write_results(output_stem(args), result, lines)
 
 
 if __name__ == "__main__":

@@ -36,7 +36,7 @@ from torchrl.data.replay_buffers.samplers import SliceSampler
 from torchrl.envs import CatFrames
 from torchrl.envs.transforms import NextStateReconstructor
 
-from bench._timing import bench_command, time_round_robin, write_results
+from bench._timing import add_output, bench_command, output_stem, time_round_robin, write_results
 from torchrl_pqda.data import make_replay_buffer
 
 K = 3  # frame stack
@@ -127,7 +127,7 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=128)
     parser.add_argument("--rounds", type=int, default=20)
     parser.add_argument("--threads", type=int, default=1)
-    parser.add_argument("--out", default="results/bench/buffer_memory")
+    add_output(parser, "results/bench", "buffer_memory")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     warnings.filterwarnings("ignore", message="The last dimension of the tensordict should be marked as 'time'")
@@ -175,7 +175,7 @@ def main() -> None:
         + ", ".join(f"{r['layout']} {r['bytes_per_transition'] * 5e5 / 1e9:.1f} GB" for r in rows)
         + f" (episodes of {args.episode_steps} steps).",
     ]
-    write_results(args.out, result, lines)
+    write_results(output_stem(args), result, lines)
 
 
 if __name__ == "__main__":

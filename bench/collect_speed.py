@@ -11,7 +11,7 @@ on a shared machine disturb less than the rate. Other processes share these CPUs
 absolute figures; the load average is written at the start, after each round and at the end.
 
 Usage:
-    python -m bench.collect_speed --threads 1 --steps 64 --rounds 3 --out results/bench/collect_speed
+    python -m bench.collect_speed --threads 1 --steps 64 --rounds 3 --out results/bench
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from pathlib import Path
 import torch
 from hydra import compose, initialize_config_dir
 
-from bench._timing import bench_command, write_results
+from bench._timing import add_output, bench_command, output_stem, write_results
 from torchrl_pqda.runner.factories import make_agent, make_collector, make_train_env
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,7 +56,7 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=64, help="agent steps timed per round and variant")
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--threads", type=int, default=1, help="torch threads of this process (each worker: 1)")
-    p.add_argument("--out", default="results/bench/collect_speed")
+    add_output(p, "results/bench", "collect_speed")
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     loads = {"start": loadavg(), "rounds": []}
@@ -115,7 +115,7 @@ def main() -> None:
           f"{', '.join(f'{x:.2f}' for x in r['speedup_per_round'])} | {r['cpu_ms_per_frame']:.1f} | "
           f"{r['cpu_ratio']:.2f} | {r['startup_s']:.1f} |" for w, r in rows.items()),
     ]
-    write_results(args.out, {"command": command, "config": {"algo": args.algo, "task": args.task,
+    write_results(output_stem(args), {"command": command, "config": {"algo": args.algo, "task": args.task,
                   "render_quality": args.render_quality, "frames_per_batch": args.frames_per_batch,
                   "steps": args.steps, "rounds": args.rounds, "threads": args.threads},
                   "loadavg_1min": loads, "cpu_count": os.cpu_count(), "workers": rows,

@@ -7,7 +7,7 @@ and a JSON file, with the command at the top.
 
 Usage:
     python -m bench.distraction_speed --task walker-walk --steps 60 --rounds 3 \
-        --dmcgb-root ../shared/data/dmcgb --out results/bench/distraction_speed
+        --dmcgb-root ../shared/data/dmcgb --out results/bench
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import time
 
 import torch
 
-from bench._timing import bench_command, write_results
+from bench._timing import add_output, bench_command, output_stem, write_results
 from torchrl_pqda.envs import make_env
 from torchrl_pqda.envs.looks import modes_from_arg
 from torchrl_pqda.evaluation.sources import EvalSources
@@ -55,7 +55,7 @@ def main() -> None:
     p.add_argument("--resets", type=int, default=3)
     p.add_argument("--render-quality", default="standard", choices=["standard", "fast"])
     p.add_argument("--dmcgb-root", default=None, help="DMC-GB data root (video_easy/, video_hard/, colours)")
-    p.add_argument("--out", default="results/bench/distraction_speed")
+    add_output(p, "results/bench", "distraction_speed")
     args = p.parse_args()
     command = bench_command()
 
@@ -94,7 +94,7 @@ def main() -> None:
     ]
     lines += [f"| {r['mode']} | {r['step_ms']:.2f} | {r['ratio']:.3f} | {r['reset_ms']:.1f} | {r['reset_ratio']:.2f} |"
               for r in rows]
-    write_results(args.out, result, lines)
+    write_results(output_stem(args), result, lines)
 
 
 if __name__ == "__main__":

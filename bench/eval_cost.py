@@ -11,7 +11,7 @@ floor that holds when nothing else shares the cores. Writes ``<out>.md`` and ``<
     python -m bench.eval_cost --ckpt results/policies/cartpole-swingup/pqda-s0.pt --threads 1 --rounds 3
     # before the study's policies exist, a smoke export of the same shape (budget=cpu), e.g.:
     FRAMES=2000 CKPT_EVERY=1000 PRESETS=sac SEEDS=3 OUT=runs/smoke-study recipes/study.sh
-    python recipes/export_policy.py runs/smoke-study/sac-s3 --out-dir runs/smoke-study-policies
+    python recipes/export_policy.py runs/smoke-study/sac-s3 --out runs/smoke-study-policies
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import time
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from bench._timing import bench_command, write_results
+from bench._timing import add_output, bench_command, output_stem, write_results
 from torchrl_pqda.data.dmcgb import find_root
 from torchrl_pqda.envs.looks import CVDMC_MODES, DMCGB_MODES, modes_from_arg
 from torchrl_pqda.evaluation import TEST_SEED_OFFSET, mode_env_factory
@@ -48,7 +48,7 @@ def main() -> None:
     p.add_argument("--plan-runs", type=int, default=9)
     p.add_argument("--plan-episodes", type=int, default=30)
     p.add_argument("--plan-jobs", type=int, default=2)
-    p.add_argument("--out", default="results/bench/eval_cost")
+    add_output(p, "results/bench", "eval_cost")
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     root = args.dmcgb_root or find_root()
@@ -101,7 +101,7 @@ def main() -> None:
               f"episodes, {estimate['cpu_hours']:.2f} CPU-hours; with {args.plan_jobs} processes on otherwise idle "
               f"cores at least {estimate['wall_hours_floor']:.2f} h wall; at this run's wall times (the load above) "
                f"{estimate['wall_hours_at_this_load']:.2f} h.")]
-    write_results(args.out, {"command": command, "policy": args.ckpt, "loadavg": load, "threads": args.threads,
+    write_results(output_stem(args), {"command": command, "policy": args.ckpt, "loadavg": load, "threads": args.threads,
                              "load_wall_s": load_wall, "load_cpu_s": load_cpu, "per_mode": per_mode,
                              "estimate": estimate}, lines)
 

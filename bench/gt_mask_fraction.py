@@ -15,7 +15,7 @@ import argparse
 
 import torch
 
-from bench._timing import bench_command, write_results
+from bench._timing import add_output, bench_command, output_stem, write_results
 from torchrl_pqda.envs import make_env
 from torchrl_pqda.envs.tasks import TASKS
 from torchrl_pqda.transforms import GTMaskTransform
@@ -26,7 +26,7 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=100)
     p.add_argument("--seeds", type=int, default=2)
     p.add_argument("--tasks", default=",".join(sorted(TASKS)))
-    p.add_argument("--out", default="results/methods/gt_mask_fraction")
+    add_output(p, "results/methods", "gt_mask_fraction")
     args = p.parse_args()
     torch.set_num_threads(1)
     rows = []
@@ -43,7 +43,7 @@ def main() -> None:
                "standard rendering.")
     lines = [f"`{command}`", "", setting, "", "| task | fraction | per episode |", "|---|---:|---|",
              *(f"| {r['task']} | {r['fraction']:.4f} | {', '.join(f'{f:.4f}' for f in r['per_seed'])} |" for r in rows)]
-    write_results(args.out, {"command": command, "rows": rows}, lines)
+    write_results(output_stem(args), {"command": command, "rows": rows}, lines)
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@ action gap, for the policy's own training augmentation, video_hard clips pasted 
 (one frame for the stack: ``still``; consecutive frames: ``moving``) and the test looks rendered from the same
 seed and actions. Writes ``<out>.md`` and ``<out>.json``.
 
-    python -m bench.invariance_probe results/policies/cartpole-swingup/*.pt --out results/probe/study
+    python -m bench.invariance_probe results/policies/cartpole-swingup/*.pt --out results/probe --name study
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import torch
 
-from bench._timing import bench_command, write_results
+from bench._timing import add_output, bench_command, output_stem, write_results
 from torchrl_pqda.data.dmcgb import find_root
 from torchrl_pqda.evaluation import mode_env_factory
 from torchrl_pqda.evaluation.probe import make_probe
@@ -33,7 +33,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--looks", default="video_hard,video_easy,color_hard", help="test looks, comma-separated")
     parser.add_argument("--steps", type=int, default=100, help="agent steps of the probe's rollout")
     parser.add_argument("--dmcgb-root", default=None, help="DMC-GB data root (default: the checkout's, if any)")
-    parser.add_argument("--out", default="results/probe/probe", help="output stem: <out>.md and <out>.json")
+    add_output(parser, "results/probe", "probe")
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
         cells = [f"{r[f'ratio_{v}']:.2f} ({r[f'action_gap_{v}']:.2f})" if f"ratio_{v}" in r else "-" for v in views]
         lines.append(f"| {r['preset']}-s{r['seed']} | " + " | ".join(cells) + " |")
     lines += ["", f"    {bench_command(argv)}"]
-    write_results(args.out, {"root": str(shown), "looks": looks, "steps": args.steps, "rows": rows}, lines)
+    write_results(output_stem(args), {"root": str(shown), "looks": looks, "steps": args.steps, "rows": rows}, lines)
     return 0
 
 

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench._timing import bench_command, write_results
+from bench._timing import add_output, bench_command, output_stem, write_results
 from bench.mask_quality import SETTINGS, stream, stream_path, stream_seed
 from torchrl_pqda.transforms.mask_models import ColourChangeModel
 
@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--steps", type=int, default=100, help="agent steps per episode at most (DMC settings)")
     ap.add_argument("--robot-episodes", type=int, default=6)
     ap.add_argument("--skip", type=int, default=10)
-    ap.add_argument("--out", type=Path, default=Path("results/masks/params"))
+    add_output(ap, "results/masks", "params")
     args = ap.parse_args(argv)
     configs = json.loads(args.configs)
     if not isinstance(configs, dict) or not all(isinstance(v, dict) for v in configs.values()):
@@ -101,7 +101,7 @@ def main(argv: list[str] | None = None) -> None:
         lines.append(f"| {key.replace(' ', ' | ')} | " + " | ".join(
             f"{c['worst']:.3f} ({c['worst_tuning_seeds']:.3f} / {c['worst_held_out_seeds']:.3f}), {c['mean']:.3f}; "
             f"{c['worst_from_episode_2']:.3f}" for c in cells) + " |")
-    write_results(args.out, {"command": command, "configs": configs, "results": results}, lines)
+    write_results(output_stem(args), {"command": command, "configs": configs, "results": results}, lines)
 
 
 if __name__ == "__main__":

@@ -28,7 +28,7 @@ from pathlib import Path
 import torch
 from hydra import compose, initialize_config_dir
 
-from bench._timing import bench_command, time_round_robin, write_results
+from bench._timing import add_output, bench_command, output_stem, time_round_robin, write_results
 from torchrl_pqda.data.replay import select_stored
 from torchrl_pqda.objectives.sgqn import SGQNAttributionLoss
 from torchrl_pqda.runner.factories import make_agent, make_buffer, make_train_env
@@ -111,7 +111,7 @@ def main() -> None:
     p.add_argument("--presets", nargs="+", default=list(PRESETS))
     p.add_argument("--precision", choices=["fp32", "bf16", "auto"], default=None,
                    help="encoder precision (default: the config's)")
-    p.add_argument("--out", default="results/bench/method_cost")
+    add_output(p, "results/bench", "method_cost")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     args = p.parse_args()
     if args.threads:
@@ -199,7 +199,7 @@ def main() -> None:
                      f"{flops['smg_frames']} frames)")
     lines += ["", (f"One forward on {args.batch} rows, counted by hooks on the conv and linear layers: "
                    f"{', '.join(parts)} (the decoders run in fp32: the precision setting covers the encoder only).")]
-    write_results(args.out, {"command": cmd, "load_average": load, "seconds": t, "presets": rows, "macs": flops}, lines)
+    write_results(output_stem(args), {"command": cmd, "load_average": load, "seconds": t, "presets": rows, "macs": flops}, lines)
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ arch 7.2 fails to import with pandas 3. Run this with a Python that has rliable 
 throwaway venv, from the repository root:
 
     python3 -m venv /tmp/rly-venv && /tmp/rly-venv/bin/pip install rliable "pandas<3"
-    /tmp/rly-venv/bin/python -m bench.rliable_agreement --out results/aggregate/rliable_agreement.json
+    /tmp/rly-venv/bin/python -m bench.rliable_agreement --out results/aggregate
 
 ``torchrl_pqda/evaluation/aggregate.py`` is loaded from its file (it needs numpy only), so that venv needs no torch.
 The point estimates must agree exactly; the intervals differ by Monte Carlo error only (both 50000 replicates,
@@ -23,7 +23,7 @@ import numpy as np
 import rliable.library as rly
 from rliable import metrics
 
-from bench._timing import bench_command
+from bench._timing import add_output, bench_command, output_stem
 
 ROOT = Path(__file__).resolve().parents[1]
 spec = importlib.util.spec_from_file_location("aggregate", ROOT / "torchrl_pqda" / "evaluation" / "aggregate.py")
@@ -49,7 +49,7 @@ def cases() -> dict[str, np.ndarray]:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--reps", type=int, default=50_000)
-    p.add_argument("--out", default="results/aggregate/rliable_agreement.json")
+    add_output(p, "results/aggregate", "rliable_agreement")
     args = p.parse_args()
     out = {"command": bench_command(), "reps": args.reps, "cases": {}}
     for name, scores in cases().items():
@@ -68,7 +68,7 @@ def main() -> None:
         r, o = out["cases"][name]["rliable"], out["cases"][name]["ours"]
         print(f"{name:24s} iqm rliable {r['iqm']:9.3f} ours {o['iqm']:9.3f}   "
               f"ci rliable [{r['ci'][0]:8.3f}, {r['ci'][1]:8.3f}] ours [{o['ci'][0]:8.3f}, {o['ci'][1]:8.3f}]")
-    path = Path(args.out)
+    path = output_stem(args).with_suffix(".json")
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(out, indent=1) + "\n")
     print(f"wrote {path}")

@@ -7,7 +7,7 @@ repeat of physics steps and one render. The physics alone (no render) is timed t
 the command at the top.
 
 Usage:
-    python -m bench.robot_speed --steps 40 --rounds 3 --out results/bench/robot_speed.md
+    python -m bench.robot_speed --steps 40 --rounds 3 --out results/bench
 """
 
 from __future__ import annotations
@@ -16,11 +16,10 @@ import argparse
 import platform
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
 
-from bench._timing import bench_command
+from bench._timing import add_output, bench_command, output_stem, write_results
 from torchrl_pqda.envs import make_env
 from torchrl_pqda.envs.robot import load
 
@@ -57,7 +56,7 @@ def main() -> None:
     p.add_argument("--qualities", default="standard,fast")
     p.add_argument("--steps", type=int, default=40)
     p.add_argument("--rounds", type=int, default=3)
-    p.add_argument("--out", default="results/bench/robot_speed.md")
+    add_output(p, "results/bench", "robot_speed")
     args = p.parse_args()
 
     tasks = [args.baseline, *args.tasks.split(",")]
@@ -89,10 +88,8 @@ def main() -> None:
             ratio = med[(t, q)] / med[(args.baseline, q)]
             phys = f"{statistics.median(physics[t]):.2f}" if t in physics else "-"
             lines.append(f"| {t} | {q} | {med[(t, q)]:.1f} | {ratio:.2f} | {phys} |")
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    ms = {f"{t}/{q}": round(v, 2) for (t, q), v in med.items()}
+    write_results(output_stem(args), {"command": bench_command(), "ms_per_agent_step": ms}, lines)
 
 
 if __name__ == "__main__":

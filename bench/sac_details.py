@@ -7,7 +7,7 @@ at a time, and all together, against the agent without them (``base``, DMC-GB's 
 ``PixelSAC.update`` (PQDA's consistency term, an augmented view) per variant per round, round-robin. At 4 conv
 layers / 50-d features (the cpu budget) and 11 / 100 (the paper budget). Writes ``<out>.md`` and ``<out>.json``.
 
-    python -m bench.sac_details --threads 1 [--batch 128] [--rounds 5] [--out results/bench/sac_details]
+    python -m bench.sac_details --threads 1 [--batch 128] [--rounds 5] [--out results/bench]
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import argparse
 import torch
 from torchrl.data import Bounded
 
-from bench._timing import bench_command, time_round_robin, write_results
+from bench._timing import add_output, bench_command, output_stem, time_round_robin, write_results
 from bench.update_speed import fake_batch
 from torchrl_pqda.agents import PixelSAC, SACConfig
 
@@ -36,7 +36,7 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=128)
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--threads", type=int, default=1)
-    parser.add_argument("--out", default="results/bench/sac_details")
+    add_output(parser, "results/bench", "sac_details")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     command = bench_command()
@@ -65,7 +65,7 @@ def main() -> None:
         "|---|---|---:|---:|",
         *(f"| {r['encoder']} | {r['variant']} | {r['seconds']:.3f} | {r['ratio_to_base']:.3f} |" for r in rows),
     ]
-    write_results(args.out, result, lines)
+    write_results(output_stem(args), result, lines)
 
 
 if __name__ == "__main__":

@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 import torch
 
-from bench._timing import bench_command, write_results
+from bench._timing import add_output, bench_command, output_stem, write_results
 from torchrl_pqda.data.backgrounds import ImageFolderBackground
 from torchrl_pqda.data.streaming import StreamingImageBackground
 
@@ -66,7 +66,7 @@ def main() -> None:
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--update-ms", type=float, default=150.0, help="the pause between batches, as an update's")
     p.add_argument("--rounds", type=int, default=20)
-    p.add_argument("--out", default="results/bench/streaming")
+    add_output(p, "results/bench", "streaming")
     args = p.parse_args()
     torch.set_num_threads(1)
     command = bench_command()
@@ -89,7 +89,7 @@ def main() -> None:
     lines = [f"`{command}`", "", setting, "",
              "| source | ms per batch | x the pool | update's wait per batch (ms) |", "|---|---:|---:|---:|",
              *(f"| {name} | {t * 1e3:.1f} | {t / base:.1f} | {w * 1e3:.1f} |" for name, t, w in rows)]
-    write_results(args.out, {"command": command, "files": args.files, "file_kb": kb, "batch": args.batch,
+    write_results(output_stem(args), {"command": command, "files": args.files, "file_kb": kb, "batch": args.batch,
                              "workers": args.workers,
                              "rows": [{"source": n, "seconds": t, "wait_seconds": w} for n, t, w in rows]}, lines)
 

@@ -1,14 +1,14 @@
 """Export runs' policies (encoder and actor only, bf16, at most 8 MB a file) with a manifest beside them.
 
 Each source is a run dir or a checkpoint of ``recipes/pqda_sac.py``; each policy goes to
-``<out-dir>/<task>/<preset>-s<seed>.pt`` (or ``--out`` for a single source), and its manifest entry (preset, seed,
+``<out>/<task>/<preset>-s<seed>.pt`` (or ``<out>/<name>`` for a single source), and its manifest entry (preset, seed,
 frames, final train returns, the commit that trained it, the config, the file's size and sha256) into
 ``manifest.json`` in the same folder. ``recipes/eval_cvdmc.py --ckpt`` and ``make eval-cvdmc CKPT=`` take the
 files as they take checkpoints.
 
 Usage:
-    python recipes/export_policy.py runs/study/pqda-s0 --out results/policies/cartpole-swingup/pqda-s0.pt
-    python recipes/export_policy.py runs/study/*-s*/ --out-dir results/policies   # one file per run
+    python recipes/export_policy.py runs/study/pqda-s0 --out runs/policies --name pqda-s0.pt
+    python recipes/export_policy.py runs/study/*-s*/ --out results/policies   # one file per run
 """
 
 from __future__ import annotations
@@ -24,8 +24,8 @@ from torchrl_pqda.runner.checkpoint import CHECKPOINT, read_checkpoint
 def main(argv: list[str] | None = None) -> list[dict]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("sources", nargs="+", help="run dirs or checkpoint files")
-    p.add_argument("--out", default=None, help="the policy file (one source only)")
-    p.add_argument("--out-dir", default="results/policies", help="policies go to <out-dir>/<task>/<preset>-s<seed>.pt")
+    p.add_argument("--out", default="results/policies", help="folder: policies go to <out>/<task>/<preset>-s<seed>.pt")
+    p.add_argument("--name", default=None, help="one source only: its file is <out>/<name> instead")
     p.add_argument("--dtype", default="bf16", choices=["bf16", "fp32"], help="how the weights are stored")
     p.add_argument("--max-mb", type=float, default=MAX_BYTES / 2**20, help="refuse files larger than this")
     p.add_argument("--finished-only", action="store_true",
@@ -35,16 +35,15 @@ def main(argv: list[str] | None = None) -> list[dict]:
     p.add_argument("--commit", default=None,
                    help="the commit that trained the run(s) (default: the checkpoint's, else the run dir's git HEAD)")
     args = p.parse_args(argv)
-    if args.out and len(args.sources) > 1:
-        p.error(f"--out names one file, got {len(args.sources)} sources: use --out-dir")
+    if args.name and len(args.sources) > 1:
+        p.error(f"--name names one file, got {len(args.sources)} sources: leave it out (each goes to its own)")
     command = "python recipes/export_policy.py " + " ".join(sys.argv[1:] if argv is None else argv)
     manifests = []
     for source in map(Path, args.sources):
         ckpt_path = source / CHECKPOINT if source.is_dir() else source
         ckpt = read_checkpoint(ckpt_path)
         cfg, frames = ckpt["cfg"], ckpt.get("counters", {}).get("frames")
-        out = Path(args.out) if args.out else (
-            Path(args.out_dir) / cfg["env"]["task"] / f"{cfg['algo']['name']}-s{cfg['seed']}.pt")
+        out = Path(args.out) / (args.name or Path(cfg["env"]["task"]) / f"{cfg['algo']['name']}-s{cfg['seed']}.pt")
         if args.finished_only and (frames is None or frames < cfg["collect"]["frames"]):
             print(f"{ckpt_path}: {frames} of {cfg['collect']['frames']} frames, not finished: skipped")
             continue
@@ -52,8 +51,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
             print(f"{ckpt_path}: {out} is newer, skipped")
             continue
         if out.exists() and not args.force:  # published policies are never replaced by accident
-            p.error(f"{out} exists (from {ckpt_path}): pass --force to replace it and its manifest entry, or --out "
-                    "another file")
+            p.error(f"{out} exists (from {ckpt_path}): pass --force to replace it and its manifest entry, or another "
+                    "--out / --name")
         manifest = export_policy(ckpt_path, out, dtype=args.dtype, max_bytes=int(args.max_mb * 2**20),
                                  commit=args.commit) | {"command": command}
         update_manifest(out.parent / "manifest.json", manifest)

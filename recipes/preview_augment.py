@@ -1,7 +1,7 @@
 """Write a preview grid of the sampling-time augmentations: ``results/augment/preview.png``.
 
 Usage:
-    MUJOCO_GL=egl .venv/bin/python recipes/preview_augment.py [--out results/augment/preview.png] [--samples 4]
+    MUJOCO_GL=egl .venv/bin/python recipes/preview_augment.py [--out results/augment] [--samples 4]
 
 Rows are samples (dm_control cartpole/walker frames with ground-truth segmentation masks: foreground = geoms
 whose body is not the world body); columns: original, mask, FBDA (matrix jitter, the default), FBDA (exact HSV
@@ -53,7 +53,7 @@ def render_frames(n: int, k: int = 3, size: int = 84) -> tuple[np.ndarray, np.nd
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="results/augment/preview.png")
+    parser.add_argument("--out", default="results/augment", help="folder: the picture is <out>/preview.png")
     parser.add_argument("--samples", type=int, default=4)
     args = parser.parse_args()
     import matplotlib
@@ -80,7 +80,7 @@ def main() -> None:
             if i == 0:
                 ax.set_title(name, fontsize=9)
     fig.tight_layout()
-    out = Path(args.out)
+    out = Path(args.out) / "preview.png"
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)
     print(f"wrote {out}")

@@ -1,7 +1,7 @@
 """Preview of the benchmark modes: a PNG grid of one frame per mode and task (like the paper's Figure 2).
 
 Usage:
-    python recipes/preview_modes.py --tasks walker-walk,cartpole-swingup --out results/envs/preview_modes.png
+    python recipes/preview_modes.py --tasks walker-walk,cartpole-swingup --out results/envs
     python recipes/preview_modes.py --dmcgb-root ../shared/data/dmcgb --steps 10
 """
 
@@ -41,7 +41,7 @@ def main() -> None:
     p.add_argument("--video-easy-dir", default=None, help="clip folder of video_easy (overrides the root's)")
     p.add_argument("--video-hard-dir", default=None, help="clip folder of video_hard (overrides the root's)")
     p.add_argument("--color-dir", default=None, help="folder with DMC-GB's color_easy.pt / color_hard.pt")
-    p.add_argument("--out", default="results/envs/preview_modes.png")
+    p.add_argument("--out", default="results/envs", help="folder: the picture is <out>/preview_modes.png")
     args = p.parse_args()
 
     import matplotlib
@@ -65,7 +65,7 @@ def main() -> None:
             if j == 0:
                 ax.set_ylabel(task, fontsize=7)
     fig.tight_layout()
-    out = Path(args.out)
+    out = Path(args.out) / "preview_modes.png"
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=150)
     print(f"wrote {out}")

@@ -5,7 +5,7 @@ ground-truth mask (robot, peg, box, target) in the last column.
 
 Usage:
     python recipes/preview_robot.py                       # writes results/robot/preview.png
-    python recipes/preview_robot.py --size 168 --steps 5 --out /tmp/robot.png
+    python recipes/preview_robot.py --size 168 --steps 5 --out /tmp/robot
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--steps", type=int, default=3, help="agent steps before the frame is taken")
     p.add_argument("--size", type=int, default=84, help="rendered frame size (the agent sees 84)")
-    p.add_argument("--out", default="results/robot/preview.png")
+    p.add_argument("--out", default="results/robot", help="folder: the picture is <out>/preview.png")
     args = p.parse_args()
 
     import matplotlib
@@ -65,7 +65,7 @@ def main() -> None:
             ax.set_xticks([])
             ax.set_yticks([])
     fig.tight_layout()
-    out = Path(args.out)
+    out = Path(args.out) / "preview.png"
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=150)
     print(f"wrote {out}")

@@ -5,7 +5,7 @@ and ``scalars/eval/return_<mode>.csv``. A run that has not reached a frame shows
 
 Usage:
     python recipes/probe_curves.py results/diagnostic/*/pqda-s0 --frames 16000,40000,70000,100000 \
-        --out results/diagnostic/probe.md
+        --out results/diagnostic
 """
 
 from __future__ import annotations
@@ -38,14 +38,15 @@ def main(argv: list[str] | None = None) -> list[str]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("runs", nargs="+", help="run dirs (or kept runs)")
     p.add_argument("--frames", default="40000,70000,100000", help="frames to show, comma-separated")
-    p.add_argument("--out", default=None, help="markdown file to write (default: print only)")
+    p.add_argument("--out", default=None, help="folder: the table is <out>/probe.md (default: print only)")
     args = p.parse_args(argv)
     lines = table([Path(r) for r in args.runs], [int(f) for f in args.frames.split(",")])
     print("\n".join(lines))
     if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text("\n".join(lines) + "\n")
-        print(f"wrote {args.out}")
+        out = Path(args.out) / "probe.md"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text("\n".join(lines) + "\n")
+        print(f"wrote {out}")
     return lines
 
 

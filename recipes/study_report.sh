@@ -47,7 +47,7 @@ runs=("$RUNS"/*/checkpoint.pt)
 # 0. and 1. the finished runs' logs and policies
 if [ ${#runs[@]} -gt 0 ]; then
   log "$PY" recipes/keep_runs.py "${runs[@]%/checkpoint.pt}" --out "$KEPT" --finished-only
-  log "$PY" recipes/export_policy.py "${runs[@]%/checkpoint.pt}" --out-dir "$POLICIES" --finished-only --skip-current --force
+  log "$PY" recipes/export_policy.py "${runs[@]%/checkpoint.pt}" --out "$POLICIES" --finished-only --skip-current --force
 fi
 
 # 2. each policy over the nine modes, JOBS at a time

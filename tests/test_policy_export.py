@@ -111,7 +111,7 @@ def test_cli_exports_and_eval_cvdmc_takes_policy_files(tmp_path):
         (tmp_path / f"run{seed}").mkdir()
         _checkpoint(tmp_path / f"run{seed}" / "checkpoint.pt", "own", seed=seed)
     export = runpy.run_path(str(ROOT / "recipes" / "export_policy.py"))["main"]
-    manifests = export([str(tmp_path / "run0"), str(tmp_path / "run1"), "--out-dir", str(tmp_path / "policies"),
+    manifests = export([str(tmp_path / "run0"), str(tmp_path / "run1"), "--out", str(tmp_path / "policies"),
                         "--dtype", "fp32"])
     folder = tmp_path / "policies" / "cartpole-swingup"
     assert sorted(p.name for p in folder.iterdir()) == ["manifest.json", "pqda-s0.pt", "pqda-s1.pt"]
@@ -131,7 +131,7 @@ def test_cli_skips_unfinished_runs_and_current_files(tmp_path, capsys):
     for seed, frames in ((0, 4000), (1, 2000)):
         (tmp_path / f"run{seed}").mkdir()
         _checkpoint(tmp_path / f"run{seed}" / "checkpoint.pt", seed=seed, counters={"frames": frames})
-    args = [str(tmp_path / "run0"), str(tmp_path / "run1"), "--out-dir", str(tmp_path / "p"), "--finished-only"]
+    args = [str(tmp_path / "run0"), str(tmp_path / "run1"), "--out", str(tmp_path / "p"), "--finished-only"]
     assert [m["seed"] for m in export(args)] == [0]
     assert "2000 of 4000 frames, not finished: skipped" in capsys.readouterr().out
     assert export([*args, "--skip-current"]) == [] and "is newer, skipped" in capsys.readouterr().out
@@ -142,10 +142,10 @@ def test_cli_never_replaces_a_policy_file_without_force(tmp_path, capsys):
     export = runpy.run_path(str(ROOT / "recipes" / "export_policy.py"))["main"]
     (tmp_path / "run0").mkdir()
     _checkpoint(tmp_path / "run0" / "checkpoint.pt", seed=0)
-    out = tmp_path / "published.pt"
-    export([str(tmp_path / "run0"), "--out", str(out)])
+    out, where = tmp_path / "published.pt", ["--out", str(tmp_path), "--name", "published.pt"]
+    export([str(tmp_path / "run0"), *where])
     before = out.read_bytes()
     with pytest.raises(SystemExit):
-        export([str(tmp_path / "run0"), "--out", str(out)])
+        export([str(tmp_path / "run0"), *where])
     assert "exists" in capsys.readouterr().err and out.read_bytes() == before
-    assert export([str(tmp_path / "run0"), "--out", str(out), "--force"])[0]["seed"] == 0
+    assert export([str(tmp_path / "run0"), *where, "--force"])[0]["seed"] == 0
