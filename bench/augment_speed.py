@@ -20,8 +20,10 @@ from bench._timing import add_output, bench_command, output_stem, time_round_rob
 from torchrl_pqda.agents import PixelSAC
 from torchrl_pqda.data.backgrounds import VideoFolderBackground, default_background
 from torchrl_pqda.data.dmcgb import find_root
-from torchrl_pqda.transforms.baselines import BackgroundReplace, ForegroundJitter, RandomConv, RandomOverlay
 from torchrl_pqda.transforms.fbda import FBDATransform
+from torchrl_pqda.transforms.fbda_ablations import BackgroundReplace, ForegroundJitter
+from torchrl_pqda.transforms.random_conv import RandomConv
+from torchrl_pqda.transforms.random_overlay import RandomOverlay
 from torchrl_pqda.transforms.random_shift import RandomShift
 
 

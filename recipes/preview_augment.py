@@ -20,8 +20,9 @@ from tensordict import TensorDict
 
 import torchrl_pqda  # noqa: F401 - sets MUJOCO_GL before dm_control loads
 from torchrl_pqda.data.backgrounds import default_background
-from torchrl_pqda.transforms.baselines import BackgroundReplace, RandomOverlay
 from torchrl_pqda.transforms.fbda import FBDATransform
+from torchrl_pqda.transforms.fbda_ablations import BackgroundReplace
+from torchrl_pqda.transforms.random_overlay import RandomOverlay
 
 
 def render_frames(n: int, k: int = 3, size: int = 84) -> tuple[np.ndarray, np.ndarray]:

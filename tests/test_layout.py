@@ -27,7 +27,7 @@ def test_networks_import_no_losses_agents_or_recipe_helpers():
 
 
 def test_no_module_imports_another_modules_private_names():
-    """A package's own private modules (``objectives/_sac_internals.py``, ``transforms/_sampling.py``) are how it
+    """A package's own private modules (``objectives/_sac_internals.py``) are how it
     shares code inside itself; a private function or class reached from another module is not."""
     for path in PACKAGE.rglob("*.py"):
         for module, names in imports(path):

@@ -11,9 +11,11 @@ from torchrl.data import LazyMemmapStorage, TensorDictReplayBuffer
 from torchrl.envs import Compose
 
 from torchrl_pqda.data.background_source import BackgroundSource
-from torchrl_pqda.transforms.baselines import BackgroundReplace, ForegroundJitter, RandomConv, RandomOverlay
 from torchrl_pqda.transforms.color_jitter import JitterParams, color_jitter_hsv, color_jitter_matrix
 from torchrl_pqda.transforms.fbda import FBDATransform
+from torchrl_pqda.transforms.fbda_ablations import BackgroundReplace, ForegroundJitter
+from torchrl_pqda.transforms.random_conv import RandomConv
+from torchrl_pqda.transforms.random_overlay import RandomOverlay
 from torchrl_pqda.transforms.random_shift import RandomShift
 
 B, K, H, W = 6, 3, 16, 16

@@ -38,7 +38,7 @@ from torchrl_pqda.data.background_source import BackgroundSource
 from torchrl_pqda.data.backgrounds import ImageFolderBackground, VideoFolderBackground
 from torchrl_pqda.keys import MASK, PIXELS, PIXELS_AUG
 from torchrl_pqda.media import FrameSource
-from torchrl_pqda.transforms.baselines import BackgroundReplace
+from torchrl_pqda.transforms.fbda_ablations import BackgroundReplace
 
 __all__ = ["InvarianceProbe", "invariance_ratio", "make_probe", "test_frames_source"]
 

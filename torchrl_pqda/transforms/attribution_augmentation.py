@@ -10,7 +10,7 @@ from tensordict.utils import NestedKey
 
 from torchrl_pqda.data.background_source import BackgroundSource
 from torchrl_pqda.data.backgrounds import BackgroundSpec, LazyBackground
-from torchrl_pqda.transforms._sampling import SamplingTransform, check_uint8_frames
+from torchrl_pqda.transforms.sampling import SamplingTransform, check_uint8_frames
 
 __all__ = ["AttributionAugmentation"]
 

@@ -12,7 +12,6 @@ from tensordict.utils import NestedKey
 from torchrl_pqda.data.background_source import BackgroundSource, Motion, check_motion
 from torchrl_pqda.data.backgrounds import BackgroundSpec, LazyBackground
 from torchrl_pqda.keys import MASK, PIXELS, PIXELS_AUG
-from torchrl_pqda.transforms._sampling import SamplingTransform, check_uint8_frames, key_list
 from torchrl_pqda.transforms.color_jitter import (
     DEFAULT_JITTER,
     JitterParams,
@@ -20,6 +19,7 @@ from torchrl_pqda.transforms.color_jitter import (
     jitter_range,
     sample_jitter_params,
 )
+from torchrl_pqda.transforms.sampling import SamplingTransform, check_uint8_frames, key_list
 
 __all__ = ["FBDATransform"]
 

@@ -9,7 +9,7 @@ from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 
 from torchrl_pqda.keys import PIXELS
-from torchrl_pqda.transforms._sampling import SamplingTransform, key_list
+from torchrl_pqda.transforms.sampling import SamplingTransform, key_list
 
 __all__ = ["RandomShift", "random_shift"]
 

@@ -9,7 +9,7 @@ from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 
 from torchrl_pqda.keys import ATTRIBUTION_MASK, PIXELS, PIXELS_MASKED
-from torchrl_pqda.transforms._sampling import SamplingTransform, check_uint8_frames, key_list
+from torchrl_pqda.transforms.sampling import SamplingTransform, check_uint8_frames, key_list
 
 __all__ = ["SGQNMaskedView"]
 

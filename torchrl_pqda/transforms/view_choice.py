@@ -8,7 +8,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 
-from torchrl_pqda.transforms._sampling import SamplingTransform
+from torchrl_pqda.transforms.sampling import SamplingTransform
 
 __all__ = ["RandomViewChoice"]
 

@@ -22,7 +22,9 @@ from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.envs.transforms import Transform
 
-__all__ = ["SamplingTransform", "check_uint8_frames", "key_list"]
+from torchrl_pqda.keys import PIXELS, PIXELS_AUG
+
+__all__ = ["SamplingTransform", "check_uint8_frames", "frames_in_out", "key_list"]
 
 _T = TypeVar("_T")
 
@@ -98,6 +100,15 @@ def check_uint8_frames(value: Any, key: NestedKey, *, multiple_of: int = 1) -> t
             f"frame-major [r0, g0, b0, r1, ...]), got {value.shape[-3]} channels in shape {tuple(value.shape)}"
         )
     return value
+
+
+def frames_in_out(owner: str, in_keys, out_keys) -> tuple[list[NestedKey], list[NestedKey]]:
+    """One frames key in, one augmented key out, and not the same one (the clean frames are kept)."""
+    in_keys = key_list(in_keys, [PIXELS], owner=owner, name="in_keys", names=("frames",))
+    out_keys = key_list(out_keys, [PIXELS_AUG], owner=owner, name="out_keys", names=("augmented frames",))
+    if out_keys == in_keys:
+        raise ValueError(f"{owner}: out_keys {out_keys} must differ from in_keys {in_keys}: the clean frames are kept")
+    return in_keys, out_keys
 
 
 class SamplingTransform(Transform):
