@@ -12,12 +12,14 @@ export MALLOC_MMAP_THRESHOLD_ ?= 4000000000
 STAMP := $(VENV)/.installed
 ARGS ?=
 # make eval-cvdmc: checkpoints or exported policies (a glob; several seeds), DMC-GB data root (video_easy/, video_hard/, color_*.pt;
-# empty: the embedded defaults) or a folder per part, episodes per mode (DMC-GB: 100), modes, output
+# empty: the embedded defaults) or a folder per part, the distracting_cs backgrounds (DCS_DIR: DAVIS's
+# JPEGImages/480p), episodes per mode (DMC-GB: 100), modes (also distracting_cs, its 8 intensities), output
 CKPT ?= runs/*/checkpoint.pt
 DMCGB_ROOT ?=
 VIDEO_EASY_DIR ?=
 VIDEO_HARD_DIR ?=
 COLOR_DIR ?=
+DCS_DIR ?=
 EPISODES ?= 100
 MODES ?= train,dmcgb,cvdmc
 # evaluations go per sweep (SWEEP below) and outside results/: evaluations of unrelated runs never mix
@@ -72,7 +74,7 @@ eval-cvdmc: $(STAMP)
 	$(PY) recipes/eval_cvdmc.py --ckpt $(CKPT) --modes $(MODES) --episodes $(EPISODES) \
 	  $(if $(DMCGB_ROOT),--dmcgb-root $(DMCGB_ROOT)) $(if $(VIDEO_EASY_DIR),--video-easy-dir $(VIDEO_EASY_DIR)) \
 	  $(if $(VIDEO_HARD_DIR),--video-hard-dir $(VIDEO_HARD_DIR)) $(if $(COLOR_DIR),--color-dir $(COLOR_DIR)) \
-	  --out $(EVAL_OUT) $(ARGS)
+	  $(if $(DCS_DIR),--distracting-cs-dir $(DCS_DIR)) --out $(EVAL_OUT) $(ARGS)
 
 # DMC-GB's video_easy (10) and video_hard (100) clips and colour sets into DATA_DIR, verified (needs internet)
 data: $(STAMP)

@@ -186,6 +186,7 @@ eval:
   video_easy_dir: null      # clip folder of video_easy (overrides <dmcgb_root>/video_easy; null: root's or the held-out photos)
   video_hard_dir: null      # clip folder of video_hard (overrides <dmcgb_root>/video_hard)
   color_dir: null           # folder with color_easy.pt / color_hard.pt (overrides the root; null: root's or noise model)
+  distracting_cs_dir: null  # clip folder of the distracting_cs looks' backgrounds (DAVIS 2017's JPEGImages/480p)
   save_video: false         # write an mp4 of the first eval episode
   probe_steps: 100          # invariance probe at each eval (torchrl_pqda/evaluation/probe.py): agent steps of its rollout; 0: off
 

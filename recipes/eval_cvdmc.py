@@ -45,12 +45,14 @@ DEFAULT_MODES = ",".join(("train", *DMCGB_MODES, *CVDMC_MODES))
 def main(argv: list[str] | None = None) -> list[dict]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--ckpt", nargs="+", required=True, help="checkpoints or exported policy files, or globs (one per training seed)")
-    p.add_argument("--modes", default=DEFAULT_MODES, help="comma-separated modes or groups (dmcgb, cvdmc, all)")
+    p.add_argument("--modes", default=DEFAULT_MODES, help="comma-separated modes or groups (dmcgb, cvdmc, distracting_cs, all)")
     p.add_argument("--episodes", type=int, default=100, help="episodes per mode and checkpoint (DMC-GB: 100)")
     p.add_argument("--dmcgb-root", default=None,
                    help="DMC-GB data root: video_easy/, video_hard/, color_easy.pt, color_hard.pt (make data)")
     p.add_argument("--video-easy-dir", default=None, help="clip folder of video_easy (overrides the root's)")
     p.add_argument("--video-hard-dir", default=None, help="clip folder of video_hard (overrides the root's)")
+    p.add_argument("--distracting-cs-dir", default=None,
+                    help="clip folder of the distracting_cs backgrounds (DAVIS 2017's JPEGImages/480p)")
     p.add_argument("--color-dir", default=None, help="folder with color_easy.pt / color_hard.pt (overrides the root)")
     p.add_argument("--seed-offset", type=int, default=TEST_SEED_OFFSET, help="test env seed = train seed + this")
     p.add_argument("--num-envs", type=int, default=1, help="parallel envs per mode")
@@ -66,7 +68,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
     from torchrl_pqda.runner.checkpoint import load_policy
 
     sources = EvalSources.from_paths(args.dmcgb_root, video_easy_dir=args.video_easy_dir,
-                                     video_hard_dir=args.video_hard_dir, color_dir=args.color_dir)
+                                     video_hard_dir=args.video_hard_dir, color_dir=args.color_dir,
+                                     distracting_cs_dir=args.distracting_cs_dir)
     paths = sorted({f for pattern in args.ckpt for f in (glob.glob(pattern) or [pattern])})
     modes = modes_from_arg(args.modes)
     loaded = [(path, *load_policy(path, device=args.device, precision=args.precision)) for path in paths]

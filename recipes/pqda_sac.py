@@ -93,7 +93,8 @@ def main(cfg: DictConfig) -> None:
     run_dir.mkdir(parents=True, exist_ok=True)
     OmegaConf.save({**plain_cfg, "threads": threads}, run_dir / "config.yaml")  # for aggregation: preset, task, seed
     sources = EvalSources.from_paths(cfg.eval.dmcgb_root, video_easy_dir=cfg.eval.video_easy_dir,
-                                     video_hard_dir=cfg.eval.video_hard_dir, color_dir=cfg.eval.color_dir)
+                                     video_hard_dir=cfg.eval.video_hard_dir, color_dir=cfg.eval.color_dir,
+                                     distracting_cs_dir=cfg.eval.distracting_cs_dir)
     check_disjoint(training_frames(plain_cfg), sources, cfg.eval.modes)  # before anything trains
     env = make_train_env(cfg)
     make_eval_env = mode_env_factory(plain_cfg["env"], sources=sources)  # (mode, seed) -> env

@@ -9,13 +9,22 @@ import numpy as np
 import pytest
 
 from torchrl_pqda.envs import LOOKS, Look, get_look, make_env
-from torchrl_pqda.envs.looks import MODES, ROBOT_LOOKS, BenchmarkLook, RobotLook, looks_for
+from torchrl_pqda.envs.looks import (
+    DCS_MODES,
+    MODES,
+    ROBOT_LOOKS,
+    BenchmarkLook,
+    DistractingCSLook,
+    RobotLook,
+    looks_for,
+)
 
 
 def test_one_registry_for_benchmark_modes_and_robot_looks():
-    assert set(LOOKS) == set(MODES) | set(ROBOT_LOOKS)
-    assert looks_for("dmc") == list(MODES) and looks_for("robot") == list(ROBOT_LOOKS)
+    assert set(LOOKS) == set(MODES) | set(ROBOT_LOOKS) | set(DCS_MODES)
+    assert looks_for("dmc") == [*MODES, *DCS_MODES] and looks_for("robot") == list(ROBOT_LOOKS)
     assert isinstance(LOOKS["cvdmc_color_hard_video_easy"], BenchmarkLook) and isinstance(LOOKS["test4"], RobotLook)
+    assert isinstance(LOOKS["distracting_cs_0.4"], DistractingCSLook)
     with pytest.raises(ValueError, match="for robot tasks, not dmc tasks"):
         get_look(LOOKS["test1"], family="dmc")
     with pytest.raises(TypeError, match="look must be"):

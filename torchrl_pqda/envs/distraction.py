@@ -29,7 +29,8 @@ class FrameDistraction(Protocol):
 
     ``reset`` runs after each physics reset and before the first frame of the episode is rendered (a colour
     look recolours the model there); ``apply`` receives every rendered ``[H, W, 3]`` uint8 frame and returns
-    the frame the agent sees (a video look composites its background there).
+    the frame the agent sees (a video look composites its background there). A distraction may also define
+    ``before_render(physics)``, called before every frame is rendered (``distracting_cs`` poses its camera there).
     """
 
     def reset(self, physics) -> None: ...

@@ -93,6 +93,9 @@ class ActionRepeatPixels(pixels.Wrapper):
         return self._with_frame(time_step._replace(reward=reward))
 
     def _with_frame(self, time_step):
+        before_render = getattr(self.distraction, "before_render", None)  # optional: a camera pose, say
+        if before_render is not None:
+            before_render(self.inner.physics)
         frame = self.inner.physics.render(**self.render_kwargs)
         if self.distraction is not None:
             frame = self.distraction.apply(frame, self.inner.physics)

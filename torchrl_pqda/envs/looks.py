@@ -17,6 +17,8 @@ The names (Hansen & Wang, DMControl-GB; the paper's CVDMC, Figure 2; the paper's
 - ``cvdmc_{color_easy,color_hard}_{video_easy,video_hard}``: foreground and background varied independently:
   the agent's colour from the colour mode, the background from the video mode.
 - ``test1`` .. ``test5``: the robot tasks' skybox, floor and table recoloured (robot tasks only).
+- ``distracting_cs_<intensity>``: DMC-GB's Distracting Control Suite (camera, colours, background) at its
+  intensities (:mod:`~torchrl_pqda.envs.distracting_cs`).
 
 Sources of colours: the seeded noise model (default) or DMC-GB's exact sets (``color_file``, a
 ``color_easy.pt`` / ``color_hard.pt``). Sources of video: a folder of videos (DMC-GB's ``video{i}.mp4``; each
@@ -35,6 +37,7 @@ from typing import Literal
 
 from torchrl_pqda.envs import robot
 from torchrl_pqda.envs.color_sets import load_color_file
+from torchrl_pqda.envs.distracting_cs import DCS_MODES, DistractingCS
 from torchrl_pqda.envs.distraction import FrameDistraction, StaticColors, VisualDistraction
 from torchrl_pqda.envs.recolor import DMC_SCHEME, ColorScheme
 from torchrl_pqda.media import FrameSource, VideoClips
@@ -42,6 +45,7 @@ from torchrl_pqda.media import FrameSource, VideoClips
 __all__ = [
     "COLOR_MODES",
     "CVDMC_MODES",
+    "DCS_MODES",
     "DMCGB_MODES",
     "GROUPS",
     "LOOKS",
@@ -49,6 +53,7 @@ __all__ = [
     "ROBOT_LOOKS",
     "VIDEO_MODES",
     "BenchmarkLook",
+    "DistractingCSLook",
     "Look",
     "RobotLook",
     "get_look",
@@ -259,15 +264,58 @@ class RobotLook(Look):
         return StaticColors(robot.COLOR_SCHEME, dict.fromkeys(robot.COLOR_SCHEME.defaults, self.rgb))
 
 
+@dataclasses.dataclass(frozen=True)
+class DistractingCSLook(Look):
+    """A ``distracting_cs_<intensity>`` look (:data:`DCS_MODES`): each env's
+    :class:`~torchrl_pqda.envs.distracting_cs.DistractingCS`, its backgrounds from ``video_dir`` (DAVIS 2017's
+    ``JPEGImages/480p`` or any clip folder; ``None``: the embedded default's held-out photographs).
+
+    Examples:
+        >>> look = LOOKS["distracting_cs_0.2"]
+        >>> look.intensity, look.video
+        (0.2, 'distracting_cs')
+    """
+
+    family: Family | None = "dmc"
+    video_dir: str | os.PathLike | None = None
+
+    def __post_init__(self) -> None:
+        if self.name not in DCS_MODES:
+            raise ValueError(f"Unknown distracting_cs look {self.name!r}; valid: {list(DCS_MODES)}")
+        if self.video_dir is not None:
+            VideoClips(self.video_dir)
+
+    @property
+    def intensity(self) -> float:
+        return float(self.name.removeprefix("distracting_cs_"))
+
+    @property
+    def video(self) -> str:
+        """Where its clips come from: the :class:`~torchrl_pqda.evaluation.EvalSources` field of that name."""
+        return "distracting_cs"
+
+    @property
+    def video_frames(self) -> FrameSource:
+        return FrameSource.clips(self.video_dir) if self.video_dir is not None else VideoClips(None).source
+
+    def __call__(self, seed: int = 0) -> DistractingCS:
+        return DistractingCS(self.intensity, VideoClips(self.video_dir, max_cached=2, max_frames=100), seed)
+
+    def with_sources(self, video_dir=None, color_file=None) -> DistractingCSLook:
+        return dataclasses.replace(self, video_dir=video_dir)  # its colours are drawn around the model's own
+
+
 # ------------------------------------------------------------------------------------------------ registry
 #: Every registered look by name.
 LOOKS: dict[str, Look] = {
     "train": Look("train"),
     **{name: BenchmarkLook(name) for name in (*DMCGB_MODES, *CVDMC_MODES)},
     **{name: RobotLook(name) for name in ROBOT_LOOKS if name != "train"},
+    **{name: DistractingCSLook(name) for name in DCS_MODES},
 }
 #: Names that :func:`modes_from_arg` expands.
-GROUPS: dict[str, tuple[str, ...]] = {"dmcgb": DMCGB_MODES, "cvdmc": CVDMC_MODES, "all": MODES, "robot": ROBOT_LOOKS}
+GROUPS: dict[str, tuple[str, ...]] = {"dmcgb": DMCGB_MODES, "cvdmc": CVDMC_MODES, "all": MODES, "robot": ROBOT_LOOKS,
+                                      "distracting_cs": DCS_MODES}
 
 
 def looks_for(family: Family | None = None) -> list[str]:

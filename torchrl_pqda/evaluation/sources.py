@@ -22,13 +22,15 @@ from pathlib import Path
 
 from torchrl_pqda.data.backgrounds import background_frames
 from torchrl_pqda.envs.color_sets import load_color_file
-from torchrl_pqda.envs.looks import COLOR_MODES, LOOKS, VIDEO_MODES, Look, parse_mode
+from torchrl_pqda.envs.looks import COLOR_MODES, LOOKS, VIDEO_MODES, Look
 from torchrl_pqda.media import FrameSource, VideoClips
 
 __all__ = ["DMCGB_CLIPS", "EvalSources", "check_disjoint", "sources_table", "training_frames"]
 
 #: How many clips DMControl-GB has per video level (``video_easy/video0-9``, ``video_hard/video0-99``).
 DMCGB_CLIPS = {"video_easy": 10, "video_hard": 100}
+#: The looks' clip sources: DMC-GB's two video levels and the ``distracting_cs`` backgrounds.
+VIDEO_SOURCES = (*VIDEO_MODES, "distracting_cs")
 #: The augmentations that pasted ``augment.background`` in configs from before ``augment.kinds``.
 _LEGACY_BACKGROUND_AUGMENTS = ("fbda", "bg_only", "overlay")
 
@@ -46,6 +48,7 @@ class EvalSources:
         video_hard: clip folder of ``video_hard``.
         color_easy: DMC-GB's ``color_easy.pt``.
         color_hard: DMC-GB's ``color_hard.pt``.
+        distracting_cs: clip folder of the ``distracting_cs`` backgrounds (DAVIS 2017's ``JPEGImages/480p``).
 
     Raises:
         FileNotFoundError: a folder or file that does not exist.
@@ -64,9 +67,10 @@ class EvalSources:
     video_hard: str | os.PathLike | None = None
     color_easy: str | os.PathLike | None = None
     color_hard: str | os.PathLike | None = None
+    distracting_cs: str | os.PathLike | None = None
 
     def __post_init__(self) -> None:
-        for level in VIDEO_MODES:
+        for level in VIDEO_SOURCES:
             if getattr(self, level) is not None:
                 FrameSource.clips(getattr(self, level))  # a folder with clips, or a clear error now
         for level in COLOR_MODES:
@@ -82,6 +86,7 @@ class EvalSources:
         video_easy_dir: str | os.PathLike | None = None,
         video_hard_dir: str | os.PathLike | None = None,
         color_dir: str | os.PathLike | None = None,
+        distracting_cs_dir: str | os.PathLike | None = None,
     ) -> EvalSources:
         """The sources of a DMC-GB data root, with a folder per part overriding the root's.
 
@@ -92,6 +97,7 @@ class EvalSources:
             video_easy_dir: clip folder of ``video_easy`` (instead of ``<root>/video_easy``).
             video_hard_dir: clip folder of ``video_hard`` (instead of ``<root>/video_hard``).
             color_dir: a folder with ``color_easy.pt`` and ``color_hard.pt`` (instead of the root).
+            distracting_cs_dir: clip folder of the ``distracting_cs`` backgrounds (not part of DMC-GB's root).
 
         Raises:
             FileNotFoundError: the root, or a part of it that no override replaces, is missing (the message
@@ -112,6 +118,7 @@ class EvalSources:
             "video_hard": video_hard_dir if video_hard_dir is not None else root and root / "video_hard",
             "color_easy": colors and colors / "color_easy.pt",
             "color_hard": colors and colors / "color_hard.pt",
+            "distracting_cs": distracting_cs_dir,
         }
         missing = [str(p) for p in parts.values() if p is not None and not Path(p).exists()]
         if missing:
@@ -123,8 +130,8 @@ class EvalSources:
 
     def video_frames(self, level: str) -> FrameSource:
         """The files video level ``level`` shows: its folder's clips, or the held-out photographs."""
-        if level not in VIDEO_MODES:
-            raise ValueError(f"video level must be one of {VIDEO_MODES}, got {level!r}")
+        if level not in VIDEO_SOURCES:
+            raise ValueError(f"video level must be one of {VIDEO_SOURCES}, got {level!r}")
         folder = getattr(self, level)
         return VideoClips(None).source if folder is None else FrameSource.clips(folder)
 
@@ -138,9 +145,8 @@ class EvalSources:
     def describe(self, mode: str) -> dict[str, str]:
         """``{"video_source": ..., "color_source": ...}`` of ``mode``: one line each, ``""`` for a level the
         mode does not have (the columns :func:`~torchrl_pqda.evaluation.evaluate` writes in every record)."""
-        if mode not in LOOKS or LOOKS[mode].family != "dmc":
-            return {"video_source": "", "color_source": ""}
-        color, video, _ = parse_mode(mode)
+        look = LOOKS.get(mode)
+        color, video = getattr(look, "color", None), getattr(look, "video", None)
         video_text = color_text = ""
         if video is not None:
             frames = self.video_frames(video)
@@ -148,7 +154,7 @@ class EvalSources:
                 video_text = f"embedded: {frames.describe()}"
             else:
                 video_text = frames.describe()
-                if Path(frames.root).name == video and len(frames) != DMCGB_CLIPS[video]:
+                if Path(frames.root).name == video and len(frames) != DMCGB_CLIPS.get(video, len(frames)):
                     video_text += f" (of DMC-GB's {DMCGB_CLIPS[video]})"
         if color is not None:
             path = getattr(self, color)
@@ -211,7 +217,7 @@ def check_disjoint(training: Mapping[str, FrameSource], sources: EvalSources, mo
         >>> check_disjoint(training_frames({"augment": {"kind": "fbda", "background": "skimage"}}),
         ...                EvalSources(), ["video_easy", "cvdmc_color_hard_video_hard"])  # disjoint: no error
     """
-    levels = sorted({parse_mode(m)[1] for m in modes if m in LOOKS and LOOKS[m].family == "dmc"} - {None})
+    levels = sorted({getattr(LOOKS[m], "video", None) for m in modes if m in LOOKS} - {None})
     for level in levels:
         shown = sources.video_frames(level)
         for name, frames in training.items():
