@@ -4,11 +4,14 @@ SLURM settings compose, a run dir is one job's, and the aggregation reads a swee
 import json
 import os
 import runpy
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
+import torch
 import yaml
 from hydra import compose, initialize_config_dir
 
@@ -101,3 +104,32 @@ def test_wandb_run_per_job_is_named_and_grouped(monkeypatch, tmp_path):
     assert args == ("wandb",) and kwargs["experiment_name"] == "sac-cartpole-swingup-s1"
     assert kwargs["logger_name"] == str(tmp_path / "sac-cartpole-swingup-s1")  # wandb's files in the run dir
     assert kwargs["wandb_kwargs"] == {"project": "proj", "config": {"seed": 1}, "group": "sac-cartpole-swingup"}
+
+
+@pytest.mark.slow
+def test_submitit_requeues_a_preempted_job_and_the_job_resumes_its_checkpoint(tmp_path):
+    """SIGUSR2 (submitit's preemption signal) mid-run: the recipe saves, hands the signal on to submitit, which
+    requeues the job (the local executor starts it again); resume=auto continues the checkpoint to the end."""
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    env = {**os.environ, "MUJOCO_GL": "egl", "RL_WARNINGS": "False", "PYTHONPATH": str(ROOT)}
+    run = tmp_path / "runs" / "sac-cartpole-swingup-s3"
+    cmd = [sys.executable, RECIPE, "-m", *SMOKE, "budget.frames=6000", "budget.checkpoint_every_frames=600",
+           "budget.eval_every_frames=6000", f"run_dir={run}", f"hydra.sweep.dir={tmp_path}/multirun",
+           "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10", "seed=3", "algo=sac", "resume=auto"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.time() + 300
+        while not (run / "checkpoint.pt").is_file() and proc.poll() is None and time.time() < deadline:
+            time.sleep(0.1)
+        task = subprocess.run(["pgrep", "-f", f"submitit.core._submit.*{tmp_path}"], capture_output=True, text=True)
+        os.kill(int(task.stdout.split()[0]), signal.SIGUSR2)  # the job's task process, as SLURM would signal it
+        out, err = proc.communicate(timeout=600)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, out[-2000:] + err[-3000:]
+    (log,) = (tmp_path / "multirun" / ".submitit").glob("*/*_0_log.out")
+    text = log.read_text()
+    assert "SIGUSR2: stopped at" in text and "resume=true continues it" in text  # the recipe saved and said so
+    assert text.count("precision=") == 2 and "done: 6000 frames" in text  # started again, finished the budget
+    counters = torch.load(run / "checkpoint.pt", weights_only=False)["counters"]
+    assert counters["frames"] == 6000
