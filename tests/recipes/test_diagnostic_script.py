@@ -38,5 +38,5 @@ def test_list_names_every_variant_and_an_unknown_one_is_refused():
     listed = subprocess.run(["bash", str(SCRIPT), "--list"], check=True, capture_output=True, text=True).stdout
     assert listed.split()[0] == "drq" and "per_frame_sum_policy" in listed and "svea_per_frame" in listed
     proc = subprocess.run(["bash", str(SCRIPT)], env={**os.environ, "VARIANTS": "nope"}, capture_output=True,
-                          text=True)
+                          text=True, check=False)
     assert proc.returncode == 2 and "unknown variant nope" in proc.stderr

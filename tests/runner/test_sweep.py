@@ -121,7 +121,8 @@ def test_submitit_requeues_a_preempted_job_and_the_job_resumes_its_checkpoint(tm
         deadline = time.time() + 300
         while not (run / "checkpoint.pt").is_file() and proc.poll() is None and time.time() < deadline:
             time.sleep(0.1)
-        task = subprocess.run(["pgrep", "-f", f"submitit.core._submit.*{tmp_path}"], capture_output=True, text=True)
+        task = subprocess.run(["pgrep", "-f", f"submitit.core._submit.*{tmp_path}"], capture_output=True, text=True,
+                              check=True)
         os.kill(int(task.stdout.split()[0]), signal.SIGUSR2)  # the job's task process, as SLURM would signal it
         out, err = proc.communicate(timeout=600)
     finally:
