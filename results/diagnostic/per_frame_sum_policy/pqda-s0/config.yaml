@@ -28,7 +28,7 @@ device: auto
 precision: auto
 threads: 1
 run_dir: runs/diag/per_frame_sum_policy/pqda-s0
-resume: false
+resume: true
 env:
   task: cartpole-swingup
   action_repeat: 8
