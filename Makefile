@@ -87,7 +87,7 @@ eval-robot: $(STAMP)
 sweep: $(STAMP)
 	$(PY) recipes/pqda_sac.py -m hydra/launcher=$(LAUNCHER) \
 	  $(if $(filter joblib,$(LAUNCHER)),hydra.launcher.n_jobs=$(JOBS) threads=$(THREADS)) \
-	  seed=$(SEEDS) algo=$(ALGOS) task=$(TASKS) 'run_dir=runs/$(SWEEP)/$${algo.name}-$${task.name}-s$${seed}' $(ARGS)
+	  seed=$(SEEDS) algo=$(ALGOS) task=$(TASKS) 'run_dir=runs/$(SWEEP)/$${preset}-$${env.task}-s$${seed}' $(ARGS)
 
 aggregate: $(STAMP)
 	$(PY) recipes/aggregate.py runs/$(SWEEP) $(wildcard $(EVAL_OUT)/episodes.csv) --out $(AGG_OUT) $(AGG_ARGS)

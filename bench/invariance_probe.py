@@ -25,6 +25,7 @@ from torchrl_pqda.evaluation import mode_env_factory
 from torchrl_pqda.evaluation.probe import make_probe
 from torchrl_pqda.evaluation.sources import EvalSources
 from torchrl_pqda.runner.checkpoint import load_policy
+from torchrl_pqda.runner.config import preset_of
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -47,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
         policy, cfg = load_policy(path)
         cfg = {**cfg, "eval": {**cfg["eval"], "modes": looks, "probe_steps": args.steps}}
         probe = make_probe(cfg, sources, mode_env_factory(cfg["env"], sources=sources))
-        rows.append({"policy": path, "preset": cfg["algo"]["name"], "seed": cfg["seed"], **probe(policy),
+        rows.append({"policy": path, "preset": preset_of(cfg), "seed": cfg["seed"], **probe(policy),
                      "seconds": round(time.perf_counter() - t0, 1)})
         print(f"{path}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     views = [k.removeprefix("ratio_") for k in rows[0] if k.startswith("ratio_")]

@@ -23,17 +23,15 @@ from __future__ import annotations
 
 import argparse
 import os
-from pathlib import Path
 
 import torch
-from hydra import compose, initialize_config_dir
 
 from bench._timing import add_output, bench_command, output_stem, time_round_robin, write_results
 from torchrl_pqda.data.replay import select_stored
 from torchrl_pqda.objectives.sgqn import SGQNAttributionLoss
+from torchrl_pqda.runner.config import compose
 from torchrl_pqda.runner.factories import make_agent, make_buffer, make_train_env
 
-ROOT = Path(__file__).resolve().parents[1]
 PRESETS = ("sac", "drq", "svea", "pqda", "srm", "soda", "sgqn", "sgqn_paqc", "sgqn_gmm", "smg", "smg_paqc", "smg_gmm")
 BASELINES = ("sac", "pqda")  # every ratio is against these, measured in the same run
 #: whole-run wall time in hours in the paper (Fig. 4's text: SAC 5.5, PQDA 6.5; Table 6: SGQN, SMG and w/ GMM-Mask)
@@ -41,12 +39,11 @@ PAPER_HOURS = {"sac": 5.5, "pqda": 6.5, "sgqn": 13, "sgqn_gmm": 10.5, "smg": 17,
 
 
 def config(preset: str, budget: str, batch: int, pool: int, steps: int, precision: str | None):
-    overrides = [f"algo={preset}", f"budget={budget}", f"budget.batch_size={batch}", "budget.render_quality=fast", "buffer.prefetch=0",
+    overrides = [f"algo={preset}", f"budget={budget}", f"agent.batch_size={batch}", "env.render_quality=fast", "buffer.prefetch=0",
                  f"augment.pool_size={pool}", f"buffer.capacity={steps}",
-                 f"budget.frames={8 * (steps + 8)}"]  # cartpole's repeat 8: room for the bench's rows on any budget
+                 f"collect.frames={8 * (steps + 8)}"]  # cartpole's repeat 8: room for the bench's rows on any budget
     overrides += [] if precision is None else [f"precision={precision}"]
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
-        return compose("config", overrides=overrides)
+    return compose(*overrides)
 
 
 def macs(module: torch.nn.Module, *inputs) -> int:
@@ -104,7 +101,7 @@ def passes(agent, batch) -> dict[str, int]:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--budget", default="paper", help="configs/budget/ (paper: DMC-GB's 11-layer encoder and SAC)")
-    p.add_argument("--batch", type=int, default=128, help="the SAC batch (budget.batch_size)")
+    p.add_argument("--batch", type=int, default=128, help="the SAC batch (agent.batch_size)")
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--steps", type=int, default=256, help="transitions in each preset's buffer")
     p.add_argument("--pool", type=int, default=64, help="background images decoded for the overlays")

@@ -5,7 +5,7 @@
 
 ``recipes/aggregate.py`` answers "which preset scores more, over seeds"; this answers "do these runs train
 alike": each run's eval returns and train scalars (losses, alpha, entropy, Q) at every frame count they were
-logged at, as a table and one plot per scalar. Runs are named by their preset (``algo.name``) and seed.
+logged at, as a table and one plot per scalar. Runs are named by their preset (``preset``) and seed.
 
 Writes under ``--out``: ``compare.md`` (the command and the tables), ``compare.csv`` (run, group, scalar,
 frames, value) and ``compare.png``.
@@ -28,7 +28,7 @@ def load(run_dirs: list[str]) -> dict[str, dict[str, list[tuple[int, float]]]]:
         info = read_run_info(run_dir)
         name = f"{info['preset']} s{info['seed']}"
         if name in runs:
-            raise ValueError(f"two runs are both {name!r}: give them distinct algo.name or seeds")
+            raise ValueError(f"two runs are both {name!r}: give them distinct presets or seeds")
         runs[name] = {f"{g}/{k}": v for g in ("eval", "train") for k, v in read_scalars(run_dir, g).items()}
         if not runs[name]:
             raise FileNotFoundError(f"{run_dir!r} has no csv scalars under scalars/eval or scalars/train")

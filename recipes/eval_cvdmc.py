@@ -38,6 +38,7 @@ from torchrl_pqda.evaluation import (
     write_csv,
 )
 from torchrl_pqda.evaluation.sources import EvalSources, check_disjoint, sources_table, training_frames
+from torchrl_pqda.runner.config import preset_of
 
 DEFAULT_MODES = ",".join(("train", *DMCGB_MODES, *CVDMC_MODES))
 
@@ -86,7 +87,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
             bar.set_postfix_str(f"{Path(path).name} seed {cfg['seed']}")
             records += evaluate(
                 policy, make, modes, args.episodes, cfg["seed"] + args.seed_offset, checkpoint=str(path),
-                preset=cfg.get("algo", {}).get("name", ""), task=cfg["env"]["task"], train_seed=cfg["seed"],
+                preset=preset_of(cfg) or "", task=cfg["env"]["task"], train_seed=cfg["seed"],
                 sources=sources, max_steps=args.max_steps, progress=bar.update,
             )
     out = Path(args.out)

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from torchrl_pqda.policy_export import MAX_BYTES, export_policy, update_manifest
 from torchrl_pqda.runner.checkpoint import CHECKPOINT, read_checkpoint
+from torchrl_pqda.runner.config import preset_of
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
@@ -43,7 +44,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         ckpt_path = source / CHECKPOINT if source.is_dir() else source
         ckpt = read_checkpoint(ckpt_path)
         cfg, frames = ckpt["cfg"], ckpt.get("counters", {}).get("frames")
-        out = Path(args.out) / (args.name or Path(cfg["env"]["task"]) / f"{cfg['algo']['name']}-s{cfg['seed']}.pt")
+        out = Path(args.out) / (args.name or Path(cfg["env"]["task"]) / f"{preset_of(cfg)}-s{cfg['seed']}.pt")
         if args.finished_only and (frames is None or frames < cfg["collect"]["frames"]):
             print(f"{ckpt_path}: {frames} of {cfg['collect']['frames']} frames, not finished: skipped")
             continue

@@ -1,6 +1,7 @@
 """Train PQDA (or a baseline preset) from pixels on DMControl: ``python recipes/pqda_sac.py [algo=sac] ...``.
 
-Config: ``configs/config.yaml`` (every field documented there), checked in full before anything runs. The loop,
+Config: the schema ``torchrl_pqda/runner/config.py`` (every field, its type, default and rule) composed with
+``configs/`` (its registries and the task, algo and budget groups), checked in full before anything runs. The loop,
 top to bottom: collect one step (random actions for the seed frames) -> store it (pixels, masks) -> ``utd``
 updates on sampled, augmented batches (plus ``collect.burst_updates`` at once when the seed frames are in;
 each update checked for divergence) -> periodic checkpoint -> periodic deterministic evaluation (after the
@@ -32,6 +33,7 @@ from torchrl_pqda.evaluation.probe import make_probe
 from torchrl_pqda.evaluation.sources import EvalSources, check_disjoint, training_frames
 from torchrl_pqda.keys import TRAJ_ID
 from torchrl_pqda.runner.checkpoint import load_run, record_evaluation, save_run
+from torchrl_pqda.runner.config import register_configs
 from torchrl_pqda.runner.config_checks import check_run_dir, preflight, validate_config
 from torchrl_pqda.runner.counters import RunCounters
 from torchrl_pqda.runner.divergence import FiniteActions, check_policy, check_update
@@ -66,6 +68,9 @@ def evaluate_agent(cfg, agent, make_eval_env, logger, frames: int, run_dir: Path
     for mode, value in means.items():
         logger.log_scalar(f"eval/return_{mode}", value, step=frames)
     return means["train"]
+
+
+register_configs()  # the schema the configs start from, before hydra composes them
 
 
 @hydra.main(config_path="../configs", config_name="config", version_base="1.3")
@@ -115,7 +120,7 @@ def main(cfg: DictConfig) -> None:
         logged = read_scalars(run_dir, "eval").get("return_train")  # the checkpoint precedes its frame's eval
         counters.last_eval = logged[-1][1] if logged else counters.last_eval
     logger = make_logger(cfg.logger.backend, run_dir, cfg.logger.project, plain_cfg,
-                         group=f"{cfg.algo.name}-{cfg.env.task}")
+                         group=f"{cfg.preset}-{cfg.env.task}")
     repeat, total = cfg.env.action_repeat, cfg.collect.frames
     report_env = functools.partial(make_train_env, cfg, seed=cfg.seed + cfg.eval.seed_offset)
     probe = make_probe(plain_cfg, sources, make_eval_env)  # eval.probe_steps; None when 0
@@ -138,7 +143,7 @@ def main(cfg: DictConfig) -> None:
         init_random_frames=max(cfg.collect.seed_frames - counters.frames, 0) // repeat,
     ) if steps_left else []
     first_traj = counters.trajectories  # a resumed run's collector numbers its trajectories from 0
-    bar = tqdm(total=total, initial=counters.frames, unit="frame", desc=cfg.algo.name)
+    bar = tqdm(total=total, initial=counters.frames, unit="frame", desc=cfg.preset)
     history, t0, start_frames, updates_due = [], time.time(), counters.frames, 0.0
     next_ckpt = (counters.frames // cfg.checkpoint.every_frames + 1) * cfg.checkpoint.every_frames
     checkpoint = functools.partial(save_run, run_dir, agent, plain_cfg, counters,

@@ -36,7 +36,7 @@ run_one() {  # $1 = preset, $2 = seed
   if [ -f "$dir/checkpoint.pt" ]; then resume=true; else rm -rf "$dir"; fi  # killed before its first checkpoint
   mkdir -p "$OUT"
   echo "$(date -u +%FT%TZ) start $dir resume=$resume" >> "$log"
-  "$PY" recipes/pqda_sac.py task=cartpole-swingup "algo=$1" "seed=$2" "budget.frames=$FRAMES" threads=1 \
+  "$PY" recipes/pqda_sac.py task=cartpole-swingup "algo=$1" "seed=$2" "collect.frames=$FRAMES" threads=1 \
     "checkpoint.every_frames=$CKPT_EVERY" "run_dir=$dir" "resume=$resume" "${extra[@]}" >> "$log" 2>&1
   rc=$?
   if [ "$rc" = 0 ]; then

@@ -183,12 +183,9 @@ def test_eval_under_bf16_and_checkpoint_precision_override(tmp_path):
 
 
 def test_the_config_precision_reaches_the_encoder():
-    from hydra import compose, initialize_config_dir
-
+    from torchrl_pqda.runner.config import compose
     from torchrl_pqda.runner.factories import make_agent, make_train_env
 
-    root = __import__("pathlib").Path(__file__).resolve().parents[1]
-    with initialize_config_dir(str(root / "configs"), version_base="1.3"):
-        cfg = compose("config", overrides=["budget=smoke", "precision=bf16", "algo=sac"])
+    cfg = compose("budget=smoke", "precision=bf16", "algo=sac")
     encoder = make_agent(cfg, make_train_env(cfg)).encoder.module
     assert encoder.precision == "bf16" and encoder.channels_last

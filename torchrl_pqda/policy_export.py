@@ -31,6 +31,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_pqda.runner.checkpoint import CHECKPOINT, POLICY_FORMAT, load_agent, load_policy, read_checkpoint
 from torchrl_pqda.runner.code_version import code_version
+from torchrl_pqda.runner.config import preset_of
 from torchrl_pqda.runner.run_dir import temporary_name
 
 __all__ = ["MAX_BYTES", "export_policy", "policy_manifest", "read_weights", "update_manifest"]
@@ -113,7 +114,7 @@ def policy_manifest(ckpt: dict, source: Path, *, commit: str | None = None, last
             "episodes": len(episodes), "mean": sum(r for _, r in episodes) / len(episodes),
             "last_frames": episodes[-1][0], "policy": "stochastic, the training env"},
     }
-    return {"preset": cfg.get("algo", {}).get("name"), "task": cfg["env"]["task"], "seed": cfg["seed"],
+    return {"preset": preset_of(cfg), "task": cfg["env"]["task"], "seed": cfg["seed"],
             "frames": counters.get("frames"), "updates": counters.get("updates"),
             "final_train_return": returns, "trained_by": trained_by, "source": str(source),
             "exported_by": code_version(), "config": cfg}

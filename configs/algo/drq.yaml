@@ -1,7 +1,11 @@
+# @package _global_
 # DrQ-style SAC: random shift (pad 4) of the clean frames at sampling
-name: drq
-mask: none
-shift: true
-augment: none
-consistency: none
-lmbda: 0.0
+preset: drq
+mask:
+  kind: none
+augment:
+  shift: true
+  kind: none
+agent:
+  consistency: none
+  lmbda: 0.0

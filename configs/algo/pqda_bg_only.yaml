@@ -1,7 +1,11 @@
+# @package _global_
 # Ablation (Fig. 6): background-only replacement (SGQN style), no foreground jitter
-name: pqda_bg_only
-mask: gmm
-shift: true
-augment: bg_only
-consistency: paqc
-lmbda: 1.0
+preset: pqda_bg_only
+mask:
+  kind: gmm
+augment:
+  shift: true
+  kind: bg_only
+agent:
+  consistency: paqc
+  lmbda: 1.0

@@ -1,7 +1,11 @@
+# @package _global_
 # Ablation (Fig. 6): random overlay instead of FBDA, with PAQC
-name: pqda_overlay
-mask: none
-shift: true
-augment: overlay
-consistency: paqc
-lmbda: 1.0
+preset: pqda_overlay
+mask:
+  kind: none
+augment:
+  shift: true
+  kind: overlay
+agent:
+  consistency: paqc
+  lmbda: 1.0

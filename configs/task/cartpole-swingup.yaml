@@ -1,4 +1,9 @@
+# @package _global_
 # cartpole-swingup: DMControl-GB action repeat
-name: cartpole-swingup
-action_repeat: 8  # physics steps per agent step
-smg_mask_ratio: 0.014  # SMG's mask-ratio prior: the ground-truth foreground share, measured (results/methods/gt_mask_fraction.md)
+env:
+  task: cartpole-swingup
+  action_repeat: 8      # physics steps per agent step
+method:
+  kinds:
+    smg:
+      mask_ratio: 0.014 # SMG's mask-ratio prior: the ground-truth foreground share, measured (results/methods/gt_mask_fraction.md)

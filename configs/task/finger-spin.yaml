@@ -1,4 +1,9 @@
+# @package _global_
 # finger-spin: DMControl-GB action repeat
-name: finger-spin
-action_repeat: 2  # physics steps per agent step
-smg_mask_ratio: 0.064  # SMG's mask-ratio prior: the ground-truth foreground share, measured (results/methods/gt_mask_fraction.md)
+env:
+  task: finger-spin
+  action_repeat: 2      # physics steps per agent step
+method:
+  kinds:
+    smg:
+      mask_ratio: 0.064 # SMG's mask-ratio prior: the ground-truth foreground share, measured (results/methods/gt_mask_fraction.md)

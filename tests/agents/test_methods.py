@@ -5,7 +5,6 @@ from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 from tensordict import TensorDict
 from torch import nn
 from torchrl.data import Bounded
@@ -14,6 +13,7 @@ from torchrl_pqda.agents import PixelSAC, SACConfig, add_sgqn, add_soda
 from torchrl_pqda.agents.sgqn import critic_q
 from torchrl_pqda.objectives.attribution import AttributionMask
 from torchrl_pqda.runner.checkpoint import load_agent, save_agent_checkpoint
+from torchrl_pqda.runner.config import compose
 from torchrl_pqda.runner.factories import make_agent
 
 SPEC = Bounded(-1, 1, shape=(2,))
@@ -168,8 +168,7 @@ def test_a_method_checkpoint_rebuilds_into_the_same_agent(preset, tmp_path):
 
     from torchrl_pqda.envs import make_env
 
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
-        cfg = compose("config", overrides=["budget=smoke", f"algo={preset}", "agent.hidden_dim=32"])
+    cfg = compose("budget=smoke", f"algo={preset}", "agent.hidden_dim=32")
     env = make_env("cartpole-swingup", seed=0, render_quality="fast")
     a = make_agent(cfg, env)
     assert preset in a.auxiliaries

@@ -5,13 +5,13 @@ from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 from tensordict import TensorDict
 from torchrl.data import Bounded
 
 from torchrl_pqda.agents import PixelSAC, SACConfig, add_smg
 from torchrl_pqda.data import BackgroundSource
 from torchrl_pqda.runner.checkpoint import load_agent, save_agent_checkpoint
+from torchrl_pqda.runner.config import compose
 
 SPEC = Bounded(-1, 1, shape=(2,))
 S, N = 28, 4  # small frames: the decoders' cost grows with the image
@@ -118,8 +118,7 @@ def test_bad_arguments_raise():
 
 @pytest.mark.parametrize("preset", ["smg", "smg_gmm"])
 def test_checkpoint_rebuilds_the_smg_agent(preset, tmp_path):
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
-        cfg = compose("config", overrides=[f"algo={preset}", "budget=smoke", "augment.pool_size=8"])
+    cfg = compose(f"algo={preset}", "budget=smoke", "augment.pool_size=8")
     from omegaconf import OmegaConf
 
     from torchrl_pqda.runner.factories import make_agent, make_train_env

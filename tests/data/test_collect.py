@@ -4,20 +4,19 @@ from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 from torchrl.collectors import MultiSyncCollector
 from torchrl.modules import RandomPolicy
 
 from torchrl_pqda.data.replay import select_stored
 from torchrl_pqda.keys import MASK, PIXELS, TRAJ_ID
+from torchrl_pqda.runner.config import compose
 from torchrl_pqda.runner.factories import make_buffer, make_collector, make_train_env
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def config(*overrides):
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
-        return compose("config", overrides=["budget=smoke", "buffer.prefetch=0", "augment.pool_size=8", *overrides])
+    return compose("budget=smoke", "buffer.prefetch=0", "augment.pool_size=8", *overrides)
 
 
 @pytest.mark.slow
@@ -26,7 +25,7 @@ def test_workers_store_separate_trajectories_with_their_masks(workers, tmp_path)
     # pqda: GMM masks computed at collection, inside each worker's env; action repeat 100: 10-step episodes,
     # so trajectories end and start again within the run
     cfg = config("algo=pqda", f"collect.workers={workers}", "collect.frames_per_batch=4", "env.image_size=32",
-                 "task.action_repeat=100", "budget.frames=4800")  # the buffer holds the 48 steps
+                 "env.action_repeat=100", "collect.frames=4800")  # the buffer holds the 48 steps
     env = make_train_env(cfg)
     buffer = make_buffer(cfg, scratch_dir=str(tmp_path))
     collector = make_collector(cfg, RandomPolicy(env.action_spec), total_frames=24 * workers, env=env)
@@ -84,7 +83,7 @@ def test_a_sampled_batch_has_each_mask_channel_shifted_with_its_own_frame(tmp_pa
     stored mask shifted by the offset that took its stored frame to the sampled one. Fails when the shift moves
     the frames but not the mask (made as a bug in a copy: ``RandomShift([PIXELS])`` in
     ``make_sampling_transforms``; this test failed with a mask left unshifted)."""
-    cfg = config("algo=pqda", "env.image_size=32", "task.action_repeat=100", "budget.frames=4800",
+    cfg = config("algo=pqda", "env.image_size=32", "env.action_repeat=100", "collect.frames=4800",
                  "buffer.batch_size=32")
     env = make_train_env(cfg)
     buffer = make_buffer(cfg, scratch_dir=str(tmp_path))

@@ -91,9 +91,11 @@ def test_over_tasks_the_strata_are_tasks():
 def _write_run(root: Path, preset: str, seed: int, curves: dict[str, list[tuple[int, float]]]) -> Path:
     run_dir = root / f"{preset}-cartpole-swingup-s{seed}"
     (run_dir / "hydra" / ".hydra").mkdir(parents=True)
-    # as hydra saves it: unresolved interpolations
+    # as hydra saves it: unresolved interpolations; odd seeds as runs from before the schema saved theirs
     (run_dir / "hydra" / ".hydra" / "config.yaml").write_text(
-        f"task:\n  name: cartpole-swingup\nalgo:\n  name: {preset}\nseed: {seed}\nenv:\n  task: ${{task.name}}\n")
+        f"task:\n  name: cartpole-swingup\nalgo:\n  name: {preset}\nseed: {seed}\nenv:\n  task: ${{task.name}}\n"
+        if seed % 2 else
+        f"preset: {preset}\nseed: {seed}\nrun_dir: runs/${{preset}}-${{env.task}}-s${{seed}}\nenv:\n  task: cartpole-swingup\n")
     (run_dir / "scalars" / "eval").mkdir(parents=True)
     for mode, points in curves.items():
         (run_dir / "scalars" / "eval" / f"return_{mode}.csv").write_text("".join(f"{f},{r}\n" for f, r in points))

@@ -5,20 +5,19 @@ from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from torchrl_pqda.evaluation import mode_env_factory
 from torchrl_pqda.evaluation.probe import InvarianceProbe, invariance_ratio, make_probe
 from torchrl_pqda.evaluation.sources import EvalSources
+from torchrl_pqda.runner.config import compose
 from torchrl_pqda.runner.factories import make_agent, make_train_env
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def config(*overrides):
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
-        cfg = compose("config", overrides=["budget=smoke", "augment.pool_size=8", "env.image_size=32", *overrides])
+    cfg = compose("budget=smoke", "augment.pool_size=8", "env.image_size=32", *overrides)
     return OmegaConf.to_container(cfg, resolve=True)
 
 

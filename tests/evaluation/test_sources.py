@@ -13,7 +13,6 @@ import cv2
 import numpy as np
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 from tensordict.nn import TensorDictModule
 
 from torchrl_pqda.data.backgrounds import SkimageBackground, background_frames
@@ -22,6 +21,7 @@ from torchrl_pqda.envs.looks import MODES, VIDEO_MODES
 from torchrl_pqda.evaluation import evaluate, mode_env_factory
 from torchrl_pqda.evaluation.sources import EvalSources, check_disjoint, sources_table, training_frames
 from torchrl_pqda.media import SKIMAGE_TEST_PHOTOS, SKIMAGE_TRAIN_PHOTOS, FrameSource
+from torchrl_pqda.runner.config import compose
 
 ROOT = Path(__file__).resolve().parents[2]
 ENV_CFG = {"task": "cartpole-swingup", "frame_stack": 1, "action_repeat": 8, "image_size": 32,
@@ -66,9 +66,8 @@ def test_embedded_test_videos_are_no_embedded_training_source():
         shown = EvalSources().video_frames(level)
         assert shown == LOOKS[level].video_frames and [p.name for p in shown.items] == list(SKIMAGE_TEST_PHOTOS)
         assert shown.shared_with(train) == []
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
-        presets = sorted(p.stem for p in (ROOT / "configs" / "algo").glob("*.yaml"))
-        trained = {p: training_frames(compose("config", overrides=[f"algo={p}"])) for p in presets}
+    presets = sorted(p.stem for p in (ROOT / "configs" / "algo").glob("*.yaml"))
+    trained = {p: training_frames(compose(f"algo={p}")) for p in presets}
     for preset in presets:  # every preset with its defaults passes for every mode
         check_disjoint(trained[preset], EvalSources(), MODES)
     assert trained["pqda"] == trained["svea"] == {"augment.background": train} and trained["sac"] == {}

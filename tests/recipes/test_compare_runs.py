@@ -37,5 +37,5 @@ def test_tables_by_frames_and_files(tmp_path):
 def test_two_runs_with_one_name_are_refused(tmp_path):
     a = _run(tmp_path / "x", "pqda", {"train/alpha": [(1, 0.1)]})
     b = _run(tmp_path / "y", "pqda", {"train/alpha": [(1, 0.1)]})
-    with pytest.raises(ValueError, match="distinct algo.name"):
+    with pytest.raises(ValueError, match="distinct presets"):
         MAIN([a, b, "--out", str(tmp_path / "out")])

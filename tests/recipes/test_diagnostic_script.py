@@ -4,8 +4,7 @@ import os
 import subprocess
 from pathlib import Path
 
-from hydra import compose, initialize_config_dir
-
+from torchrl_pqda.runner.config import compose
 from torchrl_pqda.runner.config_checks import validate_config
 
 ROOT = Path(__file__).parents[2]
@@ -28,10 +27,9 @@ def test_every_variant_runs_its_preset_with_its_overrides_and_a_valid_config(tmp
     assert {"algo=pqda", "seed=1", "augment.motion=per_frame", "agent.reduce_heads=sum", "agent.clean_action=policy",
             "eval.modes=[video_hard]", f"eval.dmcgb_root={tmp_path / 'dmcgb'}"} <= set(policy)
     assert f"augment.background={tmp_path / 'dmcgb'}/video_easy" in by_dir["video/pqda-s0"]
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
-        for call in calls:
-            overrides = [a for a in call[1:] if not a.startswith(("augment.background=", "run_dir=", "resume="))]
-            validate_config(compose("config", overrides=overrides))  # background folders: checked at preflight
+    for call in calls:
+        overrides = [a for a in call[1:] if not a.startswith(("augment.background=", "run_dir=", "resume="))]
+        validate_config(compose(*overrides))  # background folders: checked at preflight
 
 
 def test_list_names_every_variant_and_an_unknown_one_is_refused():

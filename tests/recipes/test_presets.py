@@ -8,8 +8,8 @@ another mask, augmentation or term fails (made as a bug in a copy: ``svea.yaml``
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
 
+from torchrl_pqda.runner.config import compose
 from torchrl_pqda.runner.factories import make_mask_factory, make_sampling_transforms
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -56,8 +56,7 @@ def test_the_table_covers_every_preset_and_the_readme_lists_each():
 
 @pytest.mark.parametrize("preset", sorted(TABLE))
 def test_preset_builds_what_the_table_says(preset):
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
-        cfg = compose("config", overrides=["budget=smoke", f"algo={preset}", "augment.pool_size=8"])
+    cfg = compose("budget=smoke", f"algo={preset}", "augment.pool_size=8")
     mask, transforms, consistency, method = TABLE[preset]
     factory = make_mask_factory(cfg)
     built = None if factory is None else f"{type(factory()).__name__}:{getattr(factory(), 'method', '')}"

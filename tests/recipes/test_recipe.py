@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 from torchrl.collectors import Collector
 
 from torchrl_pqda.data.replay import select_stored
+from torchrl_pqda.runner.config import compose
 from torchrl_pqda.runner.factories import make_agent, make_buffer, make_sampling_transforms, make_train_env
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -18,8 +18,7 @@ PRESETS = sorted(p.stem for p in (ROOT / "configs" / "algo").glob("*.yaml"))
 
 
 def config(*overrides):
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
-        return compose("config", overrides=["budget=smoke", *overrides])
+    return compose("budget=smoke", *overrides)
 
 
 def test_all_paper_presets_exist():
@@ -95,7 +94,7 @@ def run_recipe(run_dir, *overrides):
 @pytest.mark.slow
 def test_smoke_run_writes_logs_and_checkpoint_then_resumes(tmp_path):
     run_dir = tmp_path / "run"
-    out = run_recipe(run_dir, "eval.modes=[color_hard]", "budget.burst_updates=3")
+    out = run_recipe(run_dir, "eval.modes=[color_hard]", "collect.burst_updates=3")
     assert "done: 96 frames" in out
     ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=False)
     # updates start once the 48 seed frames are in: a burst of 3, then agent steps 6..12 each update once
@@ -105,13 +104,13 @@ def test_smoke_run_writes_logs_and_checkpoint_then_resumes(tmp_path):
     assert (run_dir / "scalars" / "train" / "loss_paqc.csv").is_file()
     assert (run_dir / "buffer-000002").is_dir()  # the buffer of the second checkpoint (48 and 96 frames)
 
-    out = run_recipe(run_dir, "resume=true", "budget.frames=160", "budget.burst_updates=3")
+    out = run_recipe(run_dir, "resume=true", "collect.frames=160", "collect.burst_updates=3")
     assert "done: 160 frames, 18 updates" in out  # 8 more agent steps, one update each, and no second burst
     ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=False)
     assert ckpt["counters"]["frames"] == 160
     evals = (run_dir / "scalars" / "eval" / "return_train.csv").read_text().split()
     assert [line.split(",")[0] for line in evals] == ["96", "160"]
-    again = run_recipe(run_dir, "resume=true", "budget.frames=160", "budget.burst_updates=3")  # finished already
+    again = run_recipe(run_dir, "resume=true", "collect.frames=160", "collect.burst_updates=3")  # finished already
     assert f"last eval return {float(evals[-1].split(',')[1]):.1f}" in again  # not nan: the logged last eval
 
 

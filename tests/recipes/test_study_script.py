@@ -17,7 +17,7 @@ def test_extra_overrides_reach_every_run_last(tmp_path):
     calls = [p.read_text().split("\n")[:-1] for p in sorted(tmp_path.glob("args-*"))]
     assert sorted(c[2] for c in calls) == ["algo=pqda", "algo=sac"]
     for c in calls:
-        assert c[0] == "recipes/pqda_sac.py" and "budget.frames=40000" in c and "seed=1" in c
+        assert c[0] == "recipes/pqda_sac.py" and "collect.frames=40000" in c and "seed=1" in c
         assert c[-2:] == ["precision=fp32", "eval.modes=[train]"]
     assert sorted(p.name for p in (tmp_path / "out").glob("*.finished")) == ["pqda-s1.finished", "sac-s1.finished"]
 

@@ -9,7 +9,6 @@ from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 from tensordict import TensorDict
 from torchrl.data import Bounded, TensorDictReplayBuffer
 
@@ -18,6 +17,7 @@ from torchrl_pqda.agents import PixelSAC, SACConfig
 from torchrl_pqda.data import SeededPrefetcher, make_replay_buffer
 from torchrl_pqda.runner import checkpoint as ckpt_module
 from torchrl_pqda.runner.checkpoint import load_policy, load_run, sampling_generators, save_run
+from torchrl_pqda.runner.config import compose
 from torchrl_pqda.runner.config_checks import (
     ConfigError,
     check_run_dir,
@@ -30,8 +30,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def config(*overrides):
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
-        return compose("config", overrides=["budget=smoke", *overrides])
+    return compose("budget=smoke", *overrides)
 
 
 def small_agent(seed=0):
@@ -308,7 +307,7 @@ def test_recipe_saves_before_evaluating_and_resume_finishes_the_evaluation(tmp_p
     assert (run_dir / "scalars" / "eval" / "return_train.csv").read_text() == "96,1.0\n"
     assert [p.name for p in run_dir.glob("buffer-*")] == ["buffer-000002"] and is_finished(run_dir)
     # resumed again, the finished evaluation is not redone, and a longer budget goes on from 96 frames
-    recipe.main(config(f"run_dir={run_dir}", "resume=true", "budget.frames=104", *SMALL))
+    recipe.main(config(f"run_dir={run_dir}", "resume=true", "collect.frames=104", *SMALL))
     assert torch.load(run_dir / "checkpoint.pt", weights_only=False)["counters"]["frames"] == 104
     assert (run_dir / "scalars" / "eval" / "return_train.csv").read_text() == "96,1.0\n104,1.0\n"
     assert is_finished(run_dir)  # at the longer budget's end
@@ -346,7 +345,7 @@ def test_recipe_stops_on_nan_actions_keeping_the_last_good_checkpoint(tmp_path, 
     recipe = load_recipe()
     monkeypatch.setattr(recipe, "evaluate", fake_evaluate())
     run_dir = tmp_path / "run"
-    lrs = ["agent.actor_lr=1e12", "agent.critic_lr=1e12", "agent.alpha_lr=1e12", "budget.seed_frames=56"]
+    lrs = ["agent.actor_lr=1e12", "agent.critic_lr=1e12", "agent.alpha_lr=1e12", "collect.seed_frames=56"]
     with pytest.raises(DivergenceError, match="non-finite action .* after update 1"):
         recipe.main(config(f"run_dir={run_dir}", "augment.pool_size=8", *lrs))
     stored = torch.load(run_dir / "checkpoint.pt", weights_only=False)
@@ -363,7 +362,7 @@ def test_resume_restores_the_buffer_row_by_row(tmp_path):
     from torchrl_pqda.data.replay import select_stored
     from torchrl_pqda.runner.factories import make_buffer, make_collector, make_train_env
 
-    cfg = config("algo=pqda", "env.image_size=32", "task.action_repeat=100", "budget.frames=4800",
+    cfg = config("algo=pqda", "env.image_size=32", "env.action_repeat=100", "collect.frames=4800",
                  "buffer.prefetch=0", "augment.pool_size=8")
     env = make_train_env(cfg)
     buffer = make_buffer(cfg, scratch_dir=str(tmp_path / "a"))

@@ -6,21 +6,20 @@ from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 from tensordict import TensorDict
 
+from torchrl_pqda.runner.config import compose
 from torchrl_pqda.runner.config_checks import ConfigError, check_resume, preflight, validate_config
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def config(*overrides):
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
-        return compose("config", overrides=["budget=smoke", *overrides])
+    return compose("budget=smoke", *overrides)
 
 
 @pytest.mark.parametrize("override,field", [
-    ("algo=sac", "algo.name"), ("seed=1", "seed"), ("task=cartpole-balance", "env.task"),
+    ("algo=sac", "preset"), ("seed=1", "seed"), ("task=cartpole-balance", "env.task"),
     ("task=walker-walk", "env.task"), ("agent.hidden_dim=256", "agent.hidden_dim"),
 ])
 def test_resume_refuses_a_change_that_defines_the_run_naming_the_field(override, field):
@@ -30,28 +29,30 @@ def test_resume_refuses_a_change_that_defines_the_run_naming_the_field(override,
 
 def test_resume_allows_the_budget_length_logging_and_eval_and_logs_them(caplog):
     with caplog.at_level(logging.WARNING, logger="torchrl_pqda.runner.config_checks"):
-        changed = check_resume(config(), config("budget.frames=160", "eval.episodes=3", "logger.log_every=7",
+        changed = check_resume(config(), config("collect.frames=160", "eval.episodes=3", "logger.log_every=7",
                                                 "buffer.prefetch=0", "checkpoint.every_frames=96", "precision=fp32",
                                                 "agent.channels_last=false", "threads=2"))
     assert {line.split(":")[0] for line in changed} == {
-        "budget.frames", "collect.frames", "eval.episodes", "logger.log_every", "buffer.prefetch",
+        "collect.frames", "eval.episodes", "logger.log_every", "buffer.prefetch",
         "checkpoint.every_frames", "precision", "agent.channels_last", "threads"}
     assert "collect.frames: 96 -> 160" in caplog.text
 
 
 @pytest.mark.parametrize("override,message", [
-    ("eval.modes=[nope]", r"eval.modes\[0\]='nope' is not a mode of cartpole-swingup; valid modes"),
+    ("eval.modes=[nope]", r"eval.modes\[0\]='nope' is not a look of cartpole-swingup; valid looks"),
     ("eval.modes=[test1]", r"eval.modes\[0\]='test1'"),  # a robot look on a dm_control task
     ("augment.background=/no/such/folder", "augment.background='/no/such/folder': expected 'skimage'"),
-    ("budget.frames=0", r"collect.frames \(= budget.frames\)=0: expected an integer >= 1"),
-    ("budget.frames=-100", r"collect.frames \(= budget.frames\)=-100"),
-    ("budget.eval_every_frames=0", r"eval.every_frames \(= budget.eval_every_frames\)=0"),
-    ("budget.checkpoint_every_frames=0", r"checkpoint.every_frames \(= budget.checkpoint_every_frames\)=0"),
+    ("collect.frames=0", r"collect.frames=0: expected an integer >= 1"),
+    ("collect.frames=-100", r"collect.frames=-100"),
+    ("eval.every_frames=0", r"eval.every_frames=0"),
+    ("checkpoint.every_frames=0", r"checkpoint.every_frames=0"),
     ("collect.utd=-1", r"collect.utd=-1"),
     ("buffer.batch_size=20", r"buffer.batch_size=20 exceeds the buffer's capacity of 12 transitions"),
-    ("budget.burst_updates=-3", r"collect.burst_updates \(= budget.burst_updates\)=-3"),
+    ("agent.batch_size=20", r"buffer.batch_size \(= agent.batch_size\)=20 exceeds the buffer's capacity"),
+    ("buffer.batch_size=4", r"agent.batch_size=8 exceeds buffer.batch_size=4: the SAC loss trains on the first"),
+    ("collect.burst_updates=-3", r"collect.burst_updates=-3"),
     ("agent.lmbda=nan", r"agent.lmbda=nan: expected a finite number"),
-    ("budget.frames=150", r"multiple of env.action_repeat=8 .*use 144 or 152"),
+    ("collect.frames=150", r"multiple of env.action_repeat=8 .*use 144 or 152"),
     ("agent.critic_lr=0", r"agent.critic_lr=0"),
     ("logger.backend=mlflow", r"logger.backend='mlflow': expected one of"),
     ("precision=fp16", r"precision='fp16': expected one of \['fp32', 'bf16', 'auto'\]"),
@@ -64,8 +65,7 @@ def test_bad_settings_fail_before_anything_is_built_naming_the_field(override, m
 def test_every_preset_and_budget_passes():
     # presets on the default (cpu) budget: the smoke buffer holds 12 transitions, fewer than SODA's 256-row batch
     for preset in sorted(p.stem for p in (ROOT / "configs" / "algo").glob("*.yaml")):
-        with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
-            validate_config(compose("config", overrides=[f"algo={preset}"]))
+        validate_config(compose(f"algo={preset}"))
     for budget in ("cpu", "paper"):
         validate_config(config(f"budget={budget}"))
 

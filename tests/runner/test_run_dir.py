@@ -84,7 +84,7 @@ def test_a_signal_saves_a_checkpoint_prints_one_line_and_exits_to_be_resumed(tmp
     """What SLURM (SIGTERM) and Ctrl-C (SIGINT) did before: exit 143 / a traceback, nothing saved, the scratch
     folder left behind."""
     run_dir = tmp_path / "run"
-    proc = _recipe(run_dir, "budget.frames=40000", "checkpoint.every_frames=40000", "eval.every_frames=40000")
+    proc = _recipe(run_dir, "collect.frames=40000", "checkpoint.every_frames=40000", "eval.every_frames=40000")
     seen, t0 = b"", time.time()
     while b"frame" not in seen and time.time() - t0 < 120:  # the progress bar: the loop has started
         seen += os.read(proc.stderr.fileno(), 4096)
@@ -104,14 +104,12 @@ def test_a_signal_saves_a_checkpoint_prints_one_line_and_exits_to_be_resumed(tmp
 def test_a_missing_logger_extra_is_refused_before_the_run_folder_is_written(tmp_path, monkeypatch):
     import importlib.util
 
-    from hydra import compose, initialize_config_dir
-
+    from torchrl_pqda.runner.config import compose
     from torchrl_pqda.runner.config_checks import ConfigError, validate_config
 
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "wandb" else real(name, *a))
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
-        cfg = compose("config", overrides=["budget=smoke", "logger.backend=wandb", f"run_dir={tmp_path / 'run'}"])
+    cfg = compose("budget=smoke", "logger.backend=wandb", f"run_dir={tmp_path / 'run'}")
     with pytest.raises(ConfigError, match=r"pip install 'torchrl-pqda\[wandb\]'"):
         validate_config(cfg)
     assert not (tmp_path / "run").exists()
@@ -146,5 +144,5 @@ def test_resume_auto_starts_a_new_run_and_continues_a_checkpointed_one(tmp_path)
     run_dir = tmp_path / "run"
     out, err = _recipe(run_dir, "resume=auto").communicate(timeout=300)
     assert "done: 96 frames" in out.decode(), err.decode()[-2000:]
-    out, err = _recipe(run_dir, "resume=auto", "budget.frames=160").communicate(timeout=300)
+    out, err = _recipe(run_dir, "resume=auto", "collect.frames=160").communicate(timeout=300)
     assert "done: 160 frames" in out.decode(), err.decode()[-2000:]

@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 import torch
 import yaml
-from hydra import compose, initialize_config_dir
 
+from torchrl_pqda.runner.config import compose
 from torchrl_pqda.runner.reporting import make_logger
 from torchrl_pqda.runner.sweep import SweepJob, claim_run_dir
 
@@ -22,14 +22,14 @@ ROOT = Path(__file__).resolve().parents[2]
 RECIPE = str(ROOT / "recipes" / "pqda_sac.py")
 # the smoke budget's 12 agent steps and 7 updates, with 10-step episodes (action repeat 100: an evaluation renders 10
 # frames, not cartpole's 125) and an evaluation at 600 and 1200 frames: two points of a learning curve
-SMOKE = ["budget=smoke", "task.action_repeat=100", "budget.frames=1200", "budget.seed_frames=600",
-         "budget.eval_every_frames=600", "budget.checkpoint_every_frames=1200", "checkpoint.save_buffer=false",
+SMOKE = ["budget=smoke", "env.action_repeat=100", "collect.frames=1200", "collect.seed_frames=600",
+         "eval.every_frames=600", "checkpoint.every_frames=1200", "checkpoint.save_buffer=false",
          "augment.pool_size=16", "env.image_size=32"]
 
 
 def sweep(tmp_path, *overrides):
     env = {**os.environ, "MUJOCO_GL": "egl", "RL_WARNINGS": "False", "PYTHONPATH": str(ROOT)}
-    cmd = [sys.executable, RECIPE, "-m", *SMOKE, f"run_dir={tmp_path}/runs/${{algo.name}}-${{task.name}}-s${{seed}}",
+    cmd = [sys.executable, RECIPE, "-m", *SMOKE, f"run_dir={tmp_path}/runs/${{preset}}-${{env.task}}-s${{seed}}",
            f"hydra.sweep.dir={tmp_path}/multirun", *overrides]
     proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600, check=False)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
@@ -72,9 +72,7 @@ def test_submitit_launcher_runs_a_job_with_the_local_executor(tmp_path):
 
 def test_slurm_launcher_settings_compose():
     pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
-        cfg = compose("config", overrides=["hydra/launcher=slurm", "hydra.launcher.partition=gpu"],
-                      return_hydra_config=True)
+    cfg = compose("hydra/launcher=slurm", "hydra.launcher.partition=gpu", return_hydra_config=True)
     launcher = cfg.hydra.launcher
     assert launcher._target_.endswith("submitit_launcher.SlurmLauncher")
     assert (launcher.partition, launcher.gpus_per_node, launcher.timeout_min) == ("gpu", 1, 720)
@@ -113,8 +111,8 @@ def test_submitit_requeues_a_preempted_job_and_the_job_resumes_its_checkpoint(tm
     pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
     env = {**os.environ, "MUJOCO_GL": "egl", "RL_WARNINGS": "False", "PYTHONPATH": str(ROOT)}
     run = tmp_path / "runs" / "sac-cartpole-swingup-s3"
-    cmd = [sys.executable, RECIPE, "-m", *SMOKE, "budget.frames=6000", "budget.checkpoint_every_frames=600",
-           "budget.eval_every_frames=6000", f"run_dir={run}", f"hydra.sweep.dir={tmp_path}/multirun",
+    cmd = [sys.executable, RECIPE, "-m", *SMOKE, "collect.frames=6000", "checkpoint.every_frames=600",
+           "eval.every_frames=6000", f"run_dir={run}", f"hydra.sweep.dir={tmp_path}/multirun",
            "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10", "seed=3", "algo=sac", "resume=auto"]
     proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

@@ -3,8 +3,8 @@
 ``add_soda(agent)`` is what ``method.kind=soda`` runs on a freshly built :class:`~torchrl_pqda.agents.PixelSAC`
 (the ``soda`` preset). Defaults are nicklashansen/dmcontrol-generalization-benchmark's ``src/arguments.py``
 (``projection_dim`` 100, ``aux_lr`` 1e-3, ``aux_beta`` 0.9, ``aux_update_freq`` 2, ``soda_tau`` 0.005;
-``soda_batch_size`` 256, twice ``batch_size`` 128, is the preset's buffer batch, ``2 * budget.batch_size``, with the
-SAC loss on its first ``budget.batch_size`` rows: 256 and 128 at DMC-GB's batch; the ratio is kept at other
+``soda_batch_size`` 256, twice ``batch_size`` 128, is the preset's buffer batch, ``2 * agent.batch_size``, with the
+SAC loss on its first ``agent.batch_size`` rows: 256 and 128 at DMC-GB's batch; the ratio is kept at other
 budgets, our choice).
 
 As in the reference (``SODA.update``), SODA's objective is stepped apart, after the agent's SAC step

@@ -128,7 +128,7 @@ def evaluate(
         episodes: episodes per mode (DMC-GB's final evaluation: 100).
         seed: test env seed (DMC-GB: train seed + :data:`TEST_SEED_OFFSET`).
         checkpoint: a name stored in the records.
-        preset: the training preset (``algo.name``) stored in the records.
+        preset: the training preset (``preset``) stored in the records.
         task: the task name stored in the records.
         train_seed: the training seed stored in the records (default ``seed - 42``).
         sources: the sources ``env_factory`` was given (:func:`mode_env_factory`), described in every record

@@ -1,8 +1,8 @@
 """What a run's config may be: checked in full before the first step, and against the stored one on resume.
 
-- :func:`validate_config`: every field the recipe's loop reads, before anything is built; a bad value raises a
-  :class:`ConfigError` naming the field (and the ``budget.*`` / ``algo.*`` field it comes from), the value and
-  what is allowed.
+- :func:`validate_config`: every field the recipe's loop reads, before anything is built: the schema's rule of
+  each field (:mod:`torchrl_pqda.runner.config`), then the rules that span fields; a bad value raises a
+  :class:`ConfigError` naming the field (and what it interpolates), the value and what is allowed.
 - :func:`check_run_dir`: a new run refuses a ``run_dir`` that already holds one (its logs would be appended to),
   a resumed run needs its checkpoint.
 - :func:`preflight`: what only the built objects can tell, also before the first step: every ``eval.modes``
@@ -20,26 +20,22 @@ import math
 import os
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, get_args
+from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from torchrl_pqda.runner.config import checked_fields, resume_safe_fields
 from torchrl_pqda.runner.run_dir import LOCK
 
 __all__ = ["SAFE_ON_RESUME", "ConfigError", "check_resume", "check_run_dir", "preflight", "validate_config"]
 
 log = logging.getLogger(__name__)
 
-#: Fields (or ``prefix.`` groups) that may differ between a run and its resume: the budget's length and
-#: periods, evaluation, logging, checkpointing, the buffer's prefetch/scratch/capacity, threads, collection
-#: processes, device and the encoder's compute settings (precision, layout, compile).
-#: Every other difference (algo, task, seed, network shape, learning rates, batch size, ...) is refused.
-SAFE_ON_RESUME = (
-    "resume", "run_dir", "device", "threads", "precision", "checks.", "eval.", "logger.", "checkpoint.",
-    "collect.frames", "budget.frames", "budget.eval_every_frames", "budget.eval_episodes",
-    "budget.checkpoint_every_frames", "budget.buffer_capacity", "buffer.capacity", "buffer.prefetch",
-    "buffer.scratch_dir", "collect.workers", "agent.channels_last", "agent.compile",
-)
+#: Fields (or ``section.`` groups) that may differ between a run and its resume, as the schema marks them
+#: (:mod:`torchrl_pqda.runner.config`): the run's length, evaluation, logging, checkpointing, the buffer's
+#: prefetch/scratch/capacity, threads, collection processes, device and the encoder's compute settings.
+#: Every other difference (preset, task, seed, network shape, learning rates, batch size, ...) is refused.
+SAFE_ON_RESUME = resume_safe_fields()
 
 
 class ConfigError(ValueError):
@@ -64,24 +60,19 @@ def _plain(cfg: Any, resolve: bool) -> dict:
 
 
 class _Fields:
-    """Reads fields of a config by dotted name; names a field with the one it interpolates (``${budget.x}``)."""
+    """Reads fields of a config by dotted name; names a field with the one it interpolates (``${agent.x}``)."""
 
     def __init__(self, cfg: Any) -> None:
         self.values = _flatten(_plain(cfg, resolve=True))
         self.raw = _flatten(_plain(cfg, resolve=False))
 
     def name(self, field: str) -> str:
-        """``field``, with the field(s) it is set from when the config interpolates it (``${budget.frames}``, or
-        ``${oc.select:algo.batch_size,${budget.batch_size}}`` read as ``algo.batch_size, else budget.batch_size``)."""
+        """``field``, with what it is set from when the config interpolates it (``buffer.batch_size (=
+        agent.batch_size)``, ``collect.frames (= pqda.mul:500000,${env.action_repeat})``)."""
         raw = self.raw.get(field)
         if not (isinstance(raw, str) and raw.startswith("${") and raw.endswith("}")):
             return field
-        inner = raw[2:-1]
-        if inner.startswith("oc.select:"):
-            key, _, default = inner.removeprefix("oc.select:").partition(",")
-            source = default[2:-1] if default.startswith("${") and default.endswith("}") else f"default {default}"
-            return f"{field} (= {key}, else {source})"
-        return f"{field} (= {inner})"
+        return f"{field} (= {raw[2:-1]})"
 
     def fail(self, field: str, expected: str) -> ConfigError:
         return ConfigError(f"{self.name(field)}={self.values.get(field)!r}: expected {expected}.")
@@ -89,29 +80,10 @@ class _Fields:
     def get(self, field: str, default: Any = None) -> Any:
         return self.values.get(field, default)
 
-    def integer(self, field: str, minimum: int, *, optional: bool = False) -> int | None:
+    def check(self, field: str, rule) -> Any:
         value = self.values.get(field)
-        if value is None and optional:
-            return None
-        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            raise self.fail(field, f"an integer >= {minimum}" + (" or null" if optional else ""))
-        return value
-
-    def number(self, field: str, low: float, high: float = math.inf, *, low_open: bool = False,
-               optional: bool = False) -> float | None:
-        value = self.values.get(field)
-        if value is None and optional:
-            return None
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-        if not ok or not (value > low if low_open else value >= low) or value > high:
-            interval = f"{'(' if low_open else '['}{low}, {high}{']' if math.isfinite(high) else ')'}"
-            raise self.fail(field, f"a finite number in {interval}" + (" or null" if optional else ""))
-        return float(value)
-
-    def choice(self, field: str, allowed) -> Any:
-        value = self.values.get(field)
-        if value not in allowed:
-            raise self.fail(field, f"one of {list(allowed)}")
+        if not rule.test(value):
+            raise self.fail(field, rule.describe())
         return value
 
 
@@ -124,99 +96,59 @@ def validate_config(cfg: Any) -> None:
     Raises:
         ConfigError: the first bad field, named with its value and what is allowed.
 
+    Every field with a rule in the schema (:func:`~torchrl_pqda.runner.config.checked_fields`) is checked,
+    then the rules that span fields: the frames are whole agent steps, a batch fits the buffer, each
+    ``eval.modes`` look exists for the task, the logger's package is installed, the background exists.
+
     Examples:
-        >>> from pathlib import Path
-        >>> from hydra import compose, initialize_config_dir
-        >>> import torchrl_pqda
-        >>> configs = str(Path(torchrl_pqda.__file__).parents[1] / "configs")  # the repository's configs/
-        >>> def config(*overrides):
-        ...     with initialize_config_dir(configs, version_base="1.3"):
-        ...         return compose("config", overrides=["budget=smoke", *overrides])
-        >>> validate_config(config())
-        >>> validate_config(config("budget.frames=150"))  # doctest: +ELLIPSIS
+        >>> from torchrl_pqda.runner.config import compose
+        >>> validate_config(compose("budget=smoke"))
+        >>> validate_config(compose("budget=smoke", "collect.frames=150"))  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
-        torchrl_pqda.runner.config_checks.ConfigError: collect.frames (= budget.frames)=150 must be a multiple of ...
-        >>> validate_config(config("agent.lmbda=nan"))
+        torchrl_pqda.runner.config_checks.ConfigError: collect.frames=150 must be a multiple of env.action_repeat=8 ...
+        >>> validate_config(compose("budget=smoke", "agent.lmbda=nan"))
         Traceback (most recent call last):
         ...
         torchrl_pqda.runner.config_checks.ConfigError: agent.lmbda=nan: expected a finite number in [0.0, inf).
     """
-    import torchrl_pqda.runner.factories  # noqa: F401 - registers ${pqda.mul:...}, which the budgets use
-    from torchrl_pqda.data.background_source import MOTIONS
     from torchrl_pqda.envs.looks import looks_for
-    from torchrl_pqda.envs.tasks import TASKS, task_family
-    from torchrl_pqda.objectives.paqc import Consistency
-    from torchrl_pqda.precision import PRECISIONS
+    from torchrl_pqda.envs.tasks import task_family
 
     f = _Fields(cfg)
-    f.choice("resume", (False, True, "auto"))
-    f.integer("seed", 0)
-    f.integer("threads", 1, optional=True)
-    f.choice("precision", PRECISIONS)
-    task = f.choice("env.task", TASKS)
-    repeat = f.integer("env.action_repeat", 1)
-    f.integer("env.frame_stack", 1)
-    f.integer("env.image_size", 1)
-
-    frames = f.integer("collect.frames", 1)
+    for field, rule in checked_fields().items():
+        f.check(field, rule)
+    task, repeat, frames = f.get("env.task"), f.get("env.action_repeat"), f.get("collect.frames")
     if frames % repeat:
         low = frames // repeat * repeat
         raise ConfigError(
             f"{f.name('collect.frames')}={frames} must be a multiple of env.action_repeat={repeat} (frames are "
             f"counted in agent steps of {repeat} physics steps): use {low or repeat} or {low + repeat}."
         )
-    f.integer("collect.seed_frames", 0)
-    f.integer("collect.burst_updates", 0)
-    f.integer("collect.frames_per_batch", 1)
-    f.integer("collect.workers", 1)
-    f.number("collect.utd", 0.0)
-
-    capacity = min(f.integer("buffer.capacity", 1), frames // repeat)  # transitions (factories.buffer_capacity)
-    batch = f.integer("buffer.batch_size", 1)
+    capacity = min(f.get("buffer.capacity"), frames // repeat)  # transitions (factories.buffer_capacity)
+    batch, sac_batch = f.get("buffer.batch_size"), f.get("agent.batch_size")
     if batch > capacity:
         raise ConfigError(
             f"{f.name('buffer.batch_size')}={batch} exceeds the buffer's capacity of {capacity} transitions "
             f"(buffer.capacity, capped at collect.frames / env.action_repeat): every batch would repeat some. "
-            f"Pass budget.frames={batch * repeat} or more (and buffer.capacity >= {batch}), or a buffer.batch_size "
+            f"Pass collect.frames={batch * repeat} or more (and buffer.capacity >= {batch}), or a batch "
             f"of at most {capacity}."
         )
-    f.integer("buffer.prefetch", 0, optional=True)
-
-    for field in ("actor_lr", "critic_lr", "alpha_lr", "init_temperature"):
-        f.number(f"agent.{field}", 0.0, low_open=True)
-    f.number("agent.gamma", 0.0, 1.0)
-    for field in ("critic_tau", "encoder_tau"):
-        f.number(f"agent.{field}", 0.0, 1.0, low_open=True)
-    f.number("agent.lmbda", 0.0)
-    for field in ("encoder_layers", "num_filters", "feature_dim", "hidden_dim", "actor_update_freq",
-                  "target_update_freq"):
-        f.integer(f"agent.{field}", 1)
-    f.choice("agent.consistency", get_args(Consistency))
-    f.choice("agent.reduce_heads", ("mean", "sum", "min"))
-    f.choice("agent.clean_action", ("buffer", "policy"))
-
-    f.integer("augment.pool_size", 1)
-    f.choice("augment.motion", (None, *MOTIONS))
-    _check_background(f)
-
-    f.integer("eval.every_frames", 1)
-    f.integer("eval.episodes", 1)
-    f.integer("eval.probe_steps", 0, optional=True)
+    if sac_batch is not None and sac_batch > batch:
+        raise ConfigError(f"agent.batch_size={sac_batch} exceeds {f.name('buffer.batch_size')}={batch}: the SAC "
+                          f"loss trains on the first agent.batch_size rows of each sampled batch.")
     modes = f.get("eval.modes", [])
     if not isinstance(modes, (list, tuple)):
-        raise f.fail("eval.modes", "a list of mode names, e.g. [color_hard, video_hard]")
+        raise f.fail("eval.modes", "a list of look names, e.g. [color_hard, video_hard]")
     valid = looks_for(task_family(task))
     for i, mode in enumerate(modes):
         if mode not in valid:
-            raise ConfigError(f"eval.modes[{i}]={mode!r} is not a mode of {task}; valid modes: {valid}.")
-    f.integer("checkpoint.every_frames", 1)
-    backend = f.choice("logger.backend", ("csv", "tensorboard", "wandb"))
+            raise ConfigError(f"eval.modes[{i}]={mode!r} is not a look of {task}; valid looks: {valid}.")
+    backend = f.get("logger.backend")
     if backend != "csv" and importlib.util.find_spec(backend) is None:  # before the run folder is written
         raise ConfigError(f"logger.backend={backend!r} needs the {backend} package, which is not installed: "
                           f"pip install 'torchrl-pqda[{backend}]' (or pip install {backend}), or logger.backend=csv.")
-    f.integer("logger.log_every", 1)
-    f.number("checks.max_abs_loss", 0.0, low_open=True, optional=True)
+    _check_background(f)
 
 
 def _check_background(f: _Fields) -> None:
@@ -319,7 +251,7 @@ def check_resume(stored: Mapping, new: Any, *, source: str | os.PathLike = "the 
         ...
         torchrl_pqda.runner.config_checks.ConfigError: resume=true refuses a different run: the checkpoint was ...
     """
-    old, now = _flatten(_plain(stored, resolve=True)), _flatten(_plain(new, resolve=True))
+    old, now = _from_before_the_schema(_flatten(_plain(stored, resolve=True))), _flatten(_plain(new, resolve=True))
     unused = _unused_nodes(old) & _unused_nodes(now)  # another preset's mask, augmentation or method node
     old = {k: v for k, v in old.items() if not k.startswith(tuple(unused))}
     now = {k: v for k, v in now.items() if not k.startswith(tuple(unused))}
@@ -339,6 +271,19 @@ def check_resume(stored: Mapping, new: Any, *, source: str | os.PathLike = "the 
     for line in allowed:
         log.warning("resume: changed since %s (allowed): %s", source, line)
     return allowed
+
+
+def _from_before_the_schema(flat: dict[str, Any]) -> dict[str, Any]:
+    """A stored config of a run started before the schema, in its fields: its ``algo``/``budget``/``task``
+    sections only fed the final keys (``algo.name`` is ``preset``), and its ``agent.batch_size=None`` meant
+    the whole buffer batch."""
+    if "algo.name" not in flat:
+        return flat
+    out = {k: v for k, v in flat.items() if not k.startswith(("algo.", "budget.", "task."))}
+    out["preset"] = flat["algo.name"]
+    if out.get("agent.batch_size") is None:
+        out["agent.batch_size"] = out.get("buffer.batch_size")
+    return out
 
 
 def _unused_nodes(flat: Mapping[str, Any]) -> set[str]:

@@ -20,7 +20,6 @@ import atexit
 import contextlib
 import functools
 import hashlib
-import math
 import os
 import shutil
 from pathlib import Path
@@ -54,11 +53,6 @@ __all__ = [
     "resolve_device",
     "run_scratch_dir",
 ]
-
-
-# ``${pqda.mul:a,b}`` = a * b: budget=paper states DMControl-GB's schedule in agent steps, the recipe counts frames.
-if not OmegaConf.has_resolver("pqda.mul"):
-    OmegaConf.register_new_resolver("pqda.mul", lambda *factors: math.prod(int(f) for f in factors))
 
 
 def _as_config(cfg: Any) -> DictConfig:

@@ -79,15 +79,17 @@ def read_run_info(run_dir: str | os.PathLike) -> dict:
 
     Raises:
         FileNotFoundError: none of :data:`CONFIG_FILES` exists under ``run_dir``.
-        KeyError: the config lacks ``algo.name``, ``env.task`` or ``seed``.
+        KeyError: the config lacks ``preset`` (``algo.name`` before the schema), ``env.task`` or ``seed``.
     """
     from omegaconf import OmegaConf
+
+    from torchrl_pqda.runner.config import preset_of
 
     path = find_config(run_dir)
     cfg = OmegaConf.load(path)
     info = {"run": str(run_dir)}
-    for name, key in (("preset", "algo.name"), ("task", "env.task"), ("seed", "seed")):
-        value = OmegaConf.select(cfg, key, default=None)
+    for name, key in (("preset", "preset"), ("task", "env.task"), ("seed", "seed")):
+        value = preset_of(cfg) if name == "preset" else OmegaConf.select(cfg, key, default=None)
         if value is None:
             raise KeyError(f"{str(path)!r} has no {key!r}: is it a config of recipes/pqda_sac.py?")
         info[name] = value

@@ -88,6 +88,6 @@ def claim_run_dir(run_dir: str | os.PathLike, job: SweepJob) -> None:
             f"run_dir {str(run_dir)!r} is already job {held.get('num')}'s of this sweep ({held.get('overrides')}); "
             f"job {job['num']} ({job['overrides']}) would overwrite its logs and checkpoint. The default run_dir "
             "names the preset, task and seed only: when sweeping another field, put it in run_dir, e.g. "
-            "run_dir='runs/lmbda${agent.lmbda}-${algo.name}-${task.name}-s${seed}'."
+            "run_dir='runs/lmbda${agent.lmbda}-${preset}-${env.task}-s${seed}'."
         )
     path.write_text(record)
