@@ -13,7 +13,7 @@ STAMP := $(VENV)/.installed
 ARGS ?=
 # make eval-cvdmc: checkpoints or exported policies (a glob; several seeds), DMC-GB data root (video_easy/, video_hard/, color_*.pt;
 # empty: the embedded defaults) or a folder per part, the distracting_cs backgrounds (DCS_DIR: DAVIS's
-# JPEGImages/480p), episodes per mode (DMC-GB: 100), modes (also distracting_cs, its 8 intensities), output
+# JPEGImages/480p), episodes per look (DMC-GB: 100), looks (also distracting_cs, its 8 intensities), output
 CKPT ?= runs/*/checkpoint.pt
 DMCGB_ROOT ?=
 VIDEO_EASY_DIR ?=
@@ -21,7 +21,7 @@ VIDEO_HARD_DIR ?=
 COLOR_DIR ?=
 DCS_DIR ?=
 EPISODES ?= 100
-MODES ?= train,dmcgb,cvdmc
+LOOKS ?= train,dmcgb,cvdmc
 # evaluations go per sweep (SWEEP below) and outside results/: evaluations of unrelated runs never mix
 EVAL_OUT ?= runs/eval/$(SWEEP)
 # make data: where DMC-GB's clips and colour sets go, and where from (any base URL with its layout; file:// too)
@@ -71,7 +71,7 @@ bench: $(STAMP)
 	$(PY) -m bench.mask_quality
 
 eval-cvdmc: $(STAMP)
-	$(PY) recipes/eval_cvdmc.py --ckpt $(CKPT) --modes $(MODES) --episodes $(EPISODES) \
+	$(PY) recipes/eval_cvdmc.py --ckpt $(CKPT) --looks $(LOOKS) --episodes $(EPISODES) \
 	  $(if $(DMCGB_ROOT),--dmcgb-root $(DMCGB_ROOT)) $(if $(VIDEO_EASY_DIR),--video-easy-dir $(VIDEO_EASY_DIR)) \
 	  $(if $(VIDEO_HARD_DIR),--video-hard-dir $(VIDEO_HARD_DIR)) $(if $(COLOR_DIR),--color-dir $(COLOR_DIR)) \
 	  $(if $(DCS_DIR),--distracting-cs-dir $(DCS_DIR)) --out $(EVAL_OUT) $(ARGS)
@@ -82,7 +82,7 @@ data: $(STAMP)
 
 # the robot tasks' train look and five test looks (the paper's Table 2)
 eval-robot: $(STAMP)
-	$(PY) recipes/eval_cvdmc.py --ckpt $(CKPT) --modes robot --episodes $(EPISODES) --out $(EVAL_OUT)/robot $(ARGS)
+	$(PY) recipes/eval_cvdmc.py --ckpt $(CKPT) --looks robot --episodes $(EPISODES) --out $(EVAL_OUT)/robot $(ARGS)
 
 sweep: $(STAMP)
 	$(PY) recipes/pqda_sac.py -m hydra/launcher=$(LAUNCHER) \

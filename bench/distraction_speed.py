@@ -49,7 +49,7 @@ def time_resets(env, n: int) -> float:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", default="walker-walk")
-    p.add_argument("--modes", default="all")
+    p.add_argument("--looks", default="all")
     p.add_argument("--steps", type=int, default=60)
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--resets", type=int, default=3)
@@ -59,7 +59,7 @@ def main() -> None:
     args = p.parse_args()
     command = bench_command()
 
-    modes = modes_from_arg(args.modes)
+    modes = modes_from_arg(args.looks)
     if "train" not in modes:
         modes = ["train", *modes]
     sources = EvalSources.from_paths(args.dmcgb_root)

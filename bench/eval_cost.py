@@ -41,7 +41,7 @@ def _timed(fn):
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--ckpt", required=True, help="an exported policy or a checkpoint")
-    p.add_argument("--modes", default=",".join(("train", *DMCGB_MODES, *CVDMC_MODES)))
+    p.add_argument("--looks", default=",".join(("train", *DMCGB_MODES, *CVDMC_MODES)))
     p.add_argument("--rounds", type=int, default=3, help="episodes per mode")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--dmcgb-root", default=None, help="default: found as the tests find it ($PQDA_DMCGB_ROOT, ...)")
@@ -54,7 +54,7 @@ def main() -> None:
     root = args.dmcgb_root or find_root()
     (policy, cfg), load_wall, load_cpu = _timed(lambda: load_policy(args.ckpt))
     make = mode_env_factory(cfg["env"], sources=EvalSources.from_paths(root))
-    modes = modes_from_arg(args.modes)
+    modes = modes_from_arg(args.looks)
     seed = cfg["seed"] + TEST_SEED_OFFSET
     envs, build = {}, {}
     for mode in modes:

@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     for path in args.policies:
         t0 = time.perf_counter()
         policy, cfg = load_policy(path)
-        cfg = {**cfg, "eval": {**cfg["eval"], "modes": looks, "probe_steps": args.steps}}
+        cfg = {**cfg, "eval": {**cfg["eval"], "looks": looks, "probe_steps": args.steps}}
         probe = make_probe(cfg, sources, mode_env_factory(cfg["env"], sources=sources))
         rows.append({"policy": path, "preset": preset_of(cfg), "seed": cfg["seed"], **probe(policy),
                      "seconds": round(time.perf_counter() - t0, 1)})

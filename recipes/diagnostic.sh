@@ -18,7 +18,7 @@ SEEDS=${SEEDS:-0}
 JOBS=${JOBS:-2}
 DMCGB_ROOT=${DMCGB_ROOT:-../shared/data/dmcgb}
 DIAG_OUT=${DIAG_OUT:-runs/diag}  # runs/diag/<variant>/<preset>-s<seed>
-COMMON="eval.modes=[video_hard] eval.dmcgb_root=$DMCGB_ROOT"
+COMMON="eval.looks=[video_hard] eval.dmcgb_root=$DMCGB_ROOT"
 
 # variant | preset | overrides (the axes: augmentation x loss, background motion, PAQC's reduction and clean action)
 TABLE="

@@ -13,7 +13,7 @@ anything runs. Writes, under ``--out``: ``episodes.csv`` (per-episode returns an
 Usage:
     python recipes/eval_cvdmc.py --ckpt runs/walker/seed*/final.pt --dmcgb-root ../shared/data/dmcgb \
         --out results/eval/walker
-    python recipes/eval_cvdmc.py --ckpt a.pt --modes train,cvdmc --episodes 2 --max-steps 20  # smoke
+    python recipes/eval_cvdmc.py --ckpt a.pt --looks train,cvdmc --episodes 2 --max-steps 20  # smoke
     python recipes/eval_cvdmc.py --ckpt results/policies/cartpole-swingup/pqda-s0.pt --episodes 10 \
         --dmcgb-root ../shared/data/dmcgb --out results/eval/pqda-s0   # a published policy
 """
@@ -27,6 +27,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from torchrl_pqda.envs.look_plugins import load_look_modules
 from torchrl_pqda.envs.looks import CVDMC_MODES, DMCGB_MODES, modes_from_arg
 from torchrl_pqda.evaluation import (
     TEST_SEED_OFFSET,
@@ -46,7 +47,9 @@ DEFAULT_MODES = ",".join(("train", *DMCGB_MODES, *CVDMC_MODES))
 def main(argv: list[str] | None = None) -> list[dict]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--ckpt", nargs="+", required=True, help="checkpoints or exported policy files, or globs (one per training seed)")
-    p.add_argument("--modes", default=DEFAULT_MODES, help="comma-separated modes or groups (dmcgb, cvdmc, distracting_cs, all)")
+    p.add_argument("--looks", default=DEFAULT_MODES, help="comma-separated looks or groups (dmcgb, cvdmc, distracting_cs, all)")
+    p.add_argument("--look-module", action="append", default=[],
+                   help="a look file or module to import first, which registers looks of its own (repeatable)")
     p.add_argument("--episodes", type=int, default=100, help="episodes per mode and checkpoint (DMC-GB: 100)")
     p.add_argument("--dmcgb-root", default=None,
                    help="DMC-GB data root: video_easy/, video_hard/, color_easy.pt, color_hard.pt (make data)")
@@ -72,7 +75,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
                                      video_hard_dir=args.video_hard_dir, color_dir=args.color_dir,
                                      distracting_cs_dir=args.distracting_cs_dir)
     paths = sorted({f for pattern in args.ckpt for f in (glob.glob(pattern) or [pattern])})
-    modes = modes_from_arg(args.modes)
+    load_look_modules(args.look_module)
+    modes = modes_from_arg(args.looks)
     loaded = [(path, *load_policy(path, device=args.device, precision=args.precision)) for path in paths]
     trained_on: set[str] = set()
     for path, _policy, cfg in loaded:  # every checkpoint is checked before any episode runs

@@ -56,7 +56,7 @@ def evaluate_agent(cfg, agent, make_eval_env, logger, frames: int, run_dir: Path
     probe's ratios and action gaps."""
     agent.policy.eval()
     seed = cfg.seed + cfg.eval.seed_offset
-    records = evaluate(agent.policy, make_eval_env, ["train", *cfg.eval.modes], cfg.eval.episodes, seed)
+    records = evaluate(agent.policy, make_eval_env, ["train", *cfg.eval.looks], cfg.eval.episodes, seed)
     if cfg.eval.save_video:
         video = run_dir / f"eval_train_{frames}.mp4"
         record_video(make_eval_env("train", seed), agent.policy, video)
@@ -100,7 +100,7 @@ def main(cfg: DictConfig) -> None:
     sources = EvalSources.from_paths(cfg.eval.dmcgb_root, video_easy_dir=cfg.eval.video_easy_dir,
                                      video_hard_dir=cfg.eval.video_hard_dir, color_dir=cfg.eval.color_dir,
                                      distracting_cs_dir=cfg.eval.distracting_cs_dir)
-    check_disjoint(training_frames(plain_cfg), sources, cfg.eval.modes)  # before anything trains
+    check_disjoint(training_frames(plain_cfg), sources, cfg.eval.looks)  # before anything trains
     env = make_train_env(cfg)
     make_eval_env = mode_env_factory(plain_cfg["env"], sources=sources)  # (mode, seed) -> env
     agent = make_agent(cfg, env, device)

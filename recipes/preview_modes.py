@@ -3,7 +3,7 @@
 Usage:
     python recipes/preview_modes.py --tasks walker-walk,cartpole-swingup --out results/envs
     python recipes/preview_modes.py --dmcgb-root ../shared/data/dmcgb --steps 10
-    python recipes/preview_modes.py --modes train,distracting_cs --tasks walker-walk,cartpole-swingup,finger-spin \
+    python recipes/preview_modes.py --looks train,distracting_cs --tasks walker-walk,cartpole-swingup,finger-spin \
         --name preview_distracting_cs  # DMC-GB's 8 intensities (--distracting-cs-dir: DAVIS's JPEGImages/480p)
 """
 
@@ -16,6 +16,7 @@ import numpy as np
 import torch
 
 from torchrl_pqda.envs import LOOKS, make_env
+from torchrl_pqda.envs.look_plugins import load_look_modules
 from torchrl_pqda.envs.looks import MODES, modes_from_arg
 from torchrl_pqda.evaluation.sources import EvalSources
 
@@ -35,8 +36,10 @@ def frame_for(task: str, mode: str, seed: int, steps: int, size: int, sources: E
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="walker-walk,cartpole-swingup", help="comma-separated tasks (rows)")
-    p.add_argument("--modes", default="all",
-                   help=f"comma-separated modes or groups (dmcgb, cvdmc, distracting_cs, all): {MODES}")
+    p.add_argument("--looks", default="all",
+                   help=f"comma-separated looks or groups (dmcgb, cvdmc, distracting_cs, all): {MODES}")
+    p.add_argument("--look-module", action="append", default=[],
+                   help="a look file or module to import first, which registers looks of its own (repeatable)")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--steps", type=int, default=5, help="agent steps before the frame is taken")
     p.add_argument("--size", type=int, default=84, help="rendered frame size")
@@ -59,7 +62,8 @@ def main() -> None:
                                      video_hard_dir=args.video_hard_dir, color_dir=args.color_dir,
                                      distracting_cs_dir=args.distracting_cs_dir)
     tasks = [t for t in args.tasks.split(",") if t]
-    modes = modes_from_arg(args.modes)
+    load_look_modules(args.look_module)
+    modes = modes_from_arg(args.looks)
     fig, axes = plt.subplots(len(tasks), len(modes), figsize=(1.6 * len(modes), 1.8 * len(tasks)), squeeze=False)
     for i, task in enumerate(tasks):
         for j, mode in enumerate(modes):

@@ -30,7 +30,7 @@ export MALLOC_MMAP_THRESHOLD_=${MALLOC_MMAP_THRESHOLD_:-4000000000} MUJOCO_GL=${
 
 run_one() {  # $1 = preset, $2 = seed
   local dir="$OUT/$1-s$2" resume=false rc extra
-  read -ra extra <<< "$EXTRA"  # split on spaces, no glob expansion (eval.modes=[train] stays as written)
+  read -ra extra <<< "$EXTRA"  # split on spaces, no glob expansion (eval.looks=[train] stays as written)
   local log="$dir.log"  # beside the run dir: the recipe refuses to start a new run in a dir that holds files
   [ -f "$dir.finished" ] && { echo "$dir: finished, skipped"; return 0; }
   if [ -f "$dir/checkpoint.pt" ]; then resume=true; else rm -rf "$dir"; fi  # killed before its first checkpoint

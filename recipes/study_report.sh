@@ -25,7 +25,7 @@ RUNS=${RUNS:-runs/study}
 POLICIES=${POLICIES:-results/policies}
 OUT=${OUT:-results/study}
 EPISODES=${EPISODES:-30}
-MODES=${MODES:-train,dmcgb,cvdmc}
+LOOKS=${LOOKS:-train,dmcgb,cvdmc}
 JOBS=${JOBS:-2}
 MAX_STEPS=${MAX_STEPS:-}
 PY=${PY:-.venv/bin/python}
@@ -60,13 +60,13 @@ for p in "${policies[@]}"; do
 done
 eval_one() {  # $1 = policy file
   local name; name=$(name_of "$1"); mkdir -p "$OUT/eval/$name"
-  "$PY" recipes/eval_cvdmc.py --ckpt "$1" --modes "$MODES" --episodes "$EPISODES" --dmcgb-root "$ROOT" \
+  "$PY" recipes/eval_cvdmc.py --ckpt "$1" --looks "$LOOKS" --episodes "$EPISODES" --dmcgb-root "$ROOT" \
     ${MAX_STEPS:+--max-steps "$MAX_STEPS"} --out "$OUT/eval/$name" > "$OUT/eval/$name.log" 2>&1
 }
 export -f eval_one name_of
-export PY MODES EPISODES ROOT MAX_STEPS OUT
+export PY LOOKS EPISODES ROOT MAX_STEPS OUT
 if [ ${#todo[@]} -gt 0 ]; then
-  printf '    %s\n' "for p in ${todo[*]}; do $PY recipes/eval_cvdmc.py --ckpt \$p --modes $MODES --episodes $EPISODES \\" \
+  printf '    %s\n' "for p in ${todo[*]}; do $PY recipes/eval_cvdmc.py --ckpt \$p --looks $LOOKS --episodes $EPISODES \\" \
     "    --dmcgb-root $ROOT ${MAX_STEPS:+--max-steps $MAX_STEPS }--out $OUT/eval/\$(basename \$(dirname \$p))/\$(basename \$p .pt); done  # $JOBS at a time" >> "$COMMANDS"
   printf '%s\n' "${todo[@]}" | xargs -P "$JOBS" -I{} bash -c 'eval_one "$0" || { echo "$0: eval failed, see its log" >&2; exit 255; }' {}
 fi

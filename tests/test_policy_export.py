@@ -118,7 +118,7 @@ def test_cli_exports_and_eval_cvdmc_takes_policy_files(tmp_path):
     assert set(json.loads((folder / "manifest.json").read_text())) == {"pqda-s0.pt", "pqda-s1.pt"}
     assert manifests[0]["command"].startswith("python recipes/export_policy.py ")
     evaluate = runpy.run_path(str(ROOT / "recipes" / "eval_cvdmc.py"))["main"]
-    args = ["--modes", "train,color_hard", "--episodes", "1", "--max-steps", "4"]
+    args = ["--looks", "train,color_hard", "--episodes", "1", "--max-steps", "4"]
     from_policies = evaluate(["--ckpt", str(folder / "*.pt"), *args, "--out", str(tmp_path / "a")])
     from_ckpts = evaluate(["--ckpt", str(tmp_path / "run*" / "checkpoint.pt"), *args, "--out", str(tmp_path / "b")])
     key = ("train_seed", "mode", "episode", "return", "preset")

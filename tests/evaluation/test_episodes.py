@@ -71,7 +71,7 @@ def test_cli_with_checkpoints(tmp_path):
     out = tmp_path / "eval"
     clips = tmp_path / "clips"
     _write_clips(clips)
-    recs = main(["--ckpt", str(tmp_path / "seed*.pt"), "--modes", "train,video_hard", "--episodes", "1",
+    recs = main(["--ckpt", str(tmp_path / "seed*.pt"), "--looks", "train,video_hard", "--episodes", "1",
                  "--max-steps", "3", "--video-hard-dir", str(clips), "--out", str(out)])
     assert {(r["train_seed"], r["env_seed"], r["mode"]) for r in recs} == {
         (0, 42, "train"), (0, 42, "video_hard"), (1, 43, "train"), (1, 43, "video_hard")}
@@ -83,7 +83,7 @@ def test_cli_with_checkpoints(tmp_path):
                                                       "augment": {"kind": "fbda", "background": str(clips),
                                                                   "kinds": {"fbda": {"background": str(clips)}}}})
     with pytest.raises(ValueError, match="video_hard would be evaluated on training backgrounds"):
-        main(["--ckpt", str(tmp_path / "aug.pt"), "--modes", "train,video_hard", "--episodes", "1",
+        main(["--ckpt", str(tmp_path / "aug.pt"), "--looks", "train,video_hard", "--episodes", "1",
               "--video-hard-dir", str(clips), "--out", str(tmp_path / "refused")])
     assert not (tmp_path / "refused").exists()
 

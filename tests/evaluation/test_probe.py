@@ -35,7 +35,7 @@ def test_ratio_is_zero_for_the_same_features_and_scale_free():
 
 
 def test_probe_of_a_pqda_run_reads_every_view_on_the_same_states():
-    cfg = config("algo=pqda", "eval.modes=[color_hard,video_hard]", "eval.probe_steps=6")
+    cfg = config("algo=pqda", "eval.looks=[color_hard,video_hard]", "eval.probe_steps=6")
     sources = EvalSources()
     probe = make_probe(cfg, sources, mode_env_factory(cfg["env"], sources=sources))
     assert probe.views == ["own", "still", "moving", "color_hard", "video_hard"]

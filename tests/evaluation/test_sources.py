@@ -111,7 +111,7 @@ def test_the_recipe_refuses_before_training(tmp_path):
     clips = _clips(tmp_path / "clips", 2)
     run_dir = tmp_path / "run"
     cmd = [sys.executable, str(ROOT / "recipes" / "pqda_sac.py"), "budget=smoke", f"run_dir={run_dir}",
-           f"augment.background={clips}", f"eval.video_hard_dir={clips}", "eval.modes=[video_hard]"]
+           f"augment.background={clips}", f"eval.video_hard_dir={clips}", "eval.looks=[video_hard]"]
     env = {**os.environ, "MUJOCO_GL": "egl", "RL_WARNINGS": "False", "HYDRA_FULL_ERROR": "1"}
     proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=300, check=False)
     assert proc.returncode != 0

@@ -25,7 +25,7 @@ def test_every_variant_runs_its_preset_with_its_overrides_and_a_valid_config(tmp
                               "per_frame_sum_policy/pqda-s1", "video/pqda-s0", "video/pqda-s1"]
     policy = by_dir["per_frame_sum_policy/pqda-s1"]
     assert {"algo=pqda", "seed=1", "augment.motion=per_frame", "agent.reduce_heads=sum", "agent.clean_action=policy",
-            "eval.modes=[video_hard]", f"eval.dmcgb_root={tmp_path / 'dmcgb'}"} <= set(policy)
+            "eval.looks=[video_hard]", f"eval.dmcgb_root={tmp_path / 'dmcgb'}"} <= set(policy)
     assert f"augment.background={tmp_path / 'dmcgb'}/video_easy" in by_dir["video/pqda-s0"]
     for call in calls:
         overrides = [a for a in call[1:] if not a.startswith(("augment.background=", "run_dir=", "resume="))]

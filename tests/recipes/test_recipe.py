@@ -94,7 +94,7 @@ def run_recipe(run_dir, *overrides):
 @pytest.mark.slow
 def test_smoke_run_writes_logs_and_checkpoint_then_resumes(tmp_path):
     run_dir = tmp_path / "run"
-    out = run_recipe(run_dir, "eval.modes=[color_hard]", "collect.burst_updates=3")
+    out = run_recipe(run_dir, "eval.looks=[color_hard]", "collect.burst_updates=3")
     assert "done: 96 frames" in out
     ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=False)
     # updates start once the 48 seed frames are in: a burst of 3, then agent steps 6..12 each update once

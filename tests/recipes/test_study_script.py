@@ -12,13 +12,13 @@ def test_extra_overrides_reach_every_run_last(tmp_path):
     fake.write_text('#!/usr/bin/env bash\nprintf "%s\\n" "$@" > "$(dirname "$0")/args-$(date +%s%N)"\n')
     fake.chmod(0o755)
     env = {**os.environ, "PY": str(fake), "FRAMES": "40000", "PRESETS": "sac pqda", "SEEDS": "1",
-           "OUT": str(tmp_path / "out"), "EXTRA": "precision=fp32 eval.modes=[train]"}
+           "OUT": str(tmp_path / "out"), "EXTRA": "precision=fp32 eval.looks=[train]"}
     subprocess.run(["bash", str(SCRIPT)], env=env, check=True, cwd=tmp_path, capture_output=True)
     calls = [p.read_text().split("\n")[:-1] for p in sorted(tmp_path.glob("args-*"))]
     assert sorted(c[2] for c in calls) == ["algo=pqda", "algo=sac"]
     for c in calls:
         assert c[0] == "recipes/pqda_sac.py" and "collect.frames=40000" in c and "seed=1" in c
-        assert c[-2:] == ["precision=fp32", "eval.modes=[train]"]
+        assert c[-2:] == ["precision=fp32", "eval.looks=[train]"]
     assert sorted(p.name for p in (tmp_path / "out").glob("*.finished")) == ["pqda-s1.finished", "sac-s1.finished"]
 
 

@@ -39,8 +39,8 @@ def test_resume_allows_the_budget_length_logging_and_eval_and_logs_them(caplog):
 
 
 @pytest.mark.parametrize("override,message", [
-    ("eval.modes=[nope]", r"eval.modes\[0\]='nope' is not a look of cartpole-swingup; valid looks"),
-    ("eval.modes=[test1]", r"eval.modes\[0\]='test1'"),  # a robot look on a dm_control task
+    ("eval.looks=[nope]", r"eval.looks\[0\]='nope' is not a look of cartpole-swingup; valid looks"),
+    ("eval.looks=[test1]", r"eval.looks\[0\]='test1'"),  # a robot look on a dm_control task
     ("augment.background=/no/such/folder", "augment.background='/no/such/folder': expected 'skimage'"),
     ("collect.frames=0", r"collect.frames=0: expected an integer >= 1"),
     ("collect.frames=-100", r"collect.frames=-100"),
@@ -86,8 +86,8 @@ def test_preflight_builds_eval_sources_and_runs_the_augmentations_before_the_fir
     def broken_factory(mode, seed):
         raise FileNotFoundError(f"video folder {str(tmp_path)!r} holds no videos")
 
-    cfg = config("eval.modes=[video_hard]", "augment.pool_size=4")
-    with pytest.raises(ConfigError, match=r"eval.modes\[0\]='video_hard' cannot be built .*holds no videos"):
+    cfg = config("eval.looks=[video_hard]", "augment.pool_size=4")
+    with pytest.raises(ConfigError, match=r"eval.looks\[0\]='video_hard' cannot be built .*holds no videos"):
         preflight(cfg, FakeEnv(), make_buffer(cfg, scratch_dir=str(tmp_path / "s1")), broken_factory)
     (tmp_path / "empty").mkdir()
     cfg = config(f"augment.background={tmp_path / 'empty'}", "augment.pool_size=4")

@@ -187,7 +187,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     root = root.resolve()
     partial = " (partial: fewer clips than DMC-GB's, see above)" if any(ln.startswith("PARTIAL") for ln in lines) else ""
     print(f"DMC-GB data verified at {root}{partial}. Use it with:\n"
-          f"  python recipes/pqda_sac.py eval.dmcgb_root={root} 'eval.modes=[video_easy,video_hard]'\n"
+          f"  python recipes/pqda_sac.py eval.dmcgb_root={root} 'eval.looks=[video_easy,video_hard]'\n"
           f"  make eval-cvdmc DMCGB_ROOT={root}")
     return 0
 

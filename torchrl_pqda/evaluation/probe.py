@@ -189,7 +189,7 @@ def test_frames_source(frames: FrameSource, image_size: int) -> BackgroundSource
 
 def make_probe(cfg, sources, make_eval_env: EnvFactory) -> InvarianceProbe | None:
     """The probe of a training config (``eval.probe_steps`` agent steps; 0: ``None``): the run's own
-    augmentation, the still and moving pasted test clips of ``video_hard``, and every look of ``eval.modes``, on
+    augmentation, the still and moving pasted test clips of ``video_hard``, and every look of ``eval.looks``, on
     the eval env's seed."""
     from torchrl_pqda.envs import make_env
     from torchrl_pqda.runner.factories import make_sampling_transforms
@@ -207,5 +207,5 @@ def make_probe(cfg, sources, make_eval_env: EnvFactory) -> InvarianceProbe | Non
 
     own = [t for t in make_sampling_transforms(cfg) if ("next", PIXELS) not in t.in_keys]
     test_frames = test_frames_source(sources.video_frames("video_hard"), int(env_cfg["image_size"]))
-    return InvarianceProbe(make_eval_env, clean_env, looks=list(cfg["eval"]["modes"]), test_frames=test_frames,
+    return InvarianceProbe(make_eval_env, clean_env, looks=list(cfg["eval"]["looks"]), test_frames=test_frames,
                            own=own, steps=steps, seed=int(cfg["seed"]) + int(cfg["eval"]["seed_offset"]))

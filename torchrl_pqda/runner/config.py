@@ -225,7 +225,8 @@ class EvalConfig:
     every_frames: int = setting(check=at_least(1))  # evaluate every N environment frames
     episodes: int = setting(check=at_least(1))  # episodes per evaluation (deterministic policy)
     seed_offset: int = 42  # eval env seed = seed + 42 (DMC-GB)
-    modes: list[str] = setting([])  # test looks evaluated each time (e.g. [video_hard, color_hard])
+    looks: list[str] = setting([])  # test looks evaluated each time (e.g. [video_hard, color_hard])
+    look_modules: list[str] = setting([])  # look files / modules to import first (torchrl_pqda/envs/look_plugins.py)
     dmcgb_root: str | None = None  # DMC-GB data root: video_easy/, video_hard/, color_{easy,hard}.pt; null: embedded
     video_easy_dir: str | None = None  # clip folder of video_easy (overrides <dmcgb_root>/video_easy)
     video_hard_dir: str | None = None  # clip folder of video_hard (overrides <dmcgb_root>/video_hard)

@@ -5,7 +5,7 @@
   :class:`ConfigError` naming the field (and what it interpolates), the value and what is allowed.
 - :func:`check_run_dir`: a new run refuses a ``run_dir`` that already holds one (its logs would be appended to),
   a resumed run needs its checkpoint.
-- :func:`preflight`: what only the built objects can tell, also before the first step: every ``eval.modes``
+- :func:`preflight`: what only the built objects can tell, also before the first step: every ``eval.looks``
   env builds (its colour and video sources load), and the sampling-time transforms run on a batch shaped like
   the env's (``augment.background`` loads).
 - :func:`check_resume`: ``resume=true`` compares the stored config with the new one; a change of what defines
@@ -98,7 +98,7 @@ def validate_config(cfg: Any) -> None:
 
     Every field with a rule in the schema (:func:`~torchrl_pqda.runner.config.checked_fields`) is checked,
     then the rules that span fields: the frames are whole agent steps, a batch fits the buffer, each
-    ``eval.modes`` look exists for the task, the logger's package is installed, the background exists.
+    ``eval.looks`` look exists for the task, the logger's package is installed, the background exists.
 
     Examples:
         >>> from torchrl_pqda.runner.config import compose
@@ -112,6 +112,7 @@ def validate_config(cfg: Any) -> None:
         ...
         torchrl_pqda.runner.config_checks.ConfigError: agent.lmbda=nan: expected a finite number in [0.0, inf).
     """
+    from torchrl_pqda.envs.look_plugins import load_look_modules
     from torchrl_pqda.envs.looks import looks_for
     from torchrl_pqda.envs.tasks import task_family
 
@@ -137,13 +138,17 @@ def validate_config(cfg: Any) -> None:
     if sac_batch is not None and sac_batch > batch:
         raise ConfigError(f"agent.batch_size={sac_batch} exceeds {f.name('buffer.batch_size')}={batch}: the SAC "
                           f"loss trains on the first agent.batch_size rows of each sampled batch.")
-    modes = f.get("eval.modes", [])
+    try:
+        load_look_modules(f.get("eval.look_modules") or [])
+    except (ImportError, FileNotFoundError) as err:
+        raise ConfigError(f"eval.look_modules={f.get('eval.look_modules')!r}: {err}") from err
+    modes = f.get("eval.looks", [])
     if not isinstance(modes, (list, tuple)):
-        raise f.fail("eval.modes", "a list of look names, e.g. [color_hard, video_hard]")
+        raise f.fail("eval.looks", "a list of look names, e.g. [color_hard, video_hard]")
     valid = looks_for(task_family(task))
     for i, mode in enumerate(modes):
         if mode not in valid:
-            raise ConfigError(f"eval.modes[{i}]={mode!r} is not a look of {task}; valid looks: {valid}.")
+            raise ConfigError(f"eval.looks[{i}]={mode!r} is not a look of {task}; valid looks: {valid}.")
     backend = f.get("logger.backend")
     if backend != "csv" and importlib.util.find_spec(backend) is None:  # before the run folder is written
         raise ConfigError(f"logger.backend={backend!r} needs the {backend} package, which is not installed: "
@@ -189,12 +194,12 @@ def check_run_dir(run_dir: str | os.PathLike, resume: bool) -> None:
 
 
 def preflight(cfg: Any, env, replay_buffer, make_eval_env: Callable[[str, int], Any], checkpoint_bytes: int = 0) -> None:
-    """What the built objects tell before the first step: every ``eval.modes`` env builds (sources included),
+    """What the built objects tell before the first step: every ``eval.looks`` env builds (sources included),
     the buffer's sampling-time transforms run on a batch of two zero transitions shaped like ``env``'s, and the
     disks hold the run at its peak (:mod:`torchrl_pqda.data.disk`; ``checkpoint_bytes``: the agent's checkpoint).
 
     Raises:
-        ConfigError: naming ``eval.modes[i]`` or the augmentation fields, with the underlying error chained.
+        ConfigError: naming ``eval.looks[i]`` or the augmentation fields, with the underlying error chained.
         OSError: too little free disk, with the numbers.
     """
     from torchrl_pqda.data.disk import check_disk_space, run_disk_needs, stored_row_bytes
@@ -208,12 +213,12 @@ def preflight(cfg: Any, env, replay_buffer, make_eval_env: Callable[[str, int], 
     check_disk_space(needs, what=f"{storage.max_size} buffer rows of {row_bytes} bytes in the scratch folder, "
                                  f"two buffer generations and the checkpoint in run_dir")
     seed = int(f.get("seed")) + int(f.get("eval.seed_offset", 0))
-    for i, mode in enumerate(f.get("eval.modes", [])):
+    for i, mode in enumerate(f.get("eval.looks", [])):
         try:
             make_eval_env(mode, seed).close()
         except Exception as err:
             sources = {k: v for k, v in f.values.items() if k.startswith("eval.") and ("dir" in k or "root" in k)}
-            raise ConfigError(f"eval.modes[{i}]={mode!r} cannot be built with {sources}: "
+            raise ConfigError(f"eval.looks[{i}]={mode!r} cannot be built with {sources}: "
                               f"{type(err).__name__}: {err}") from err
     transform = replay_buffer.transform
     if transform is None or not len(transform):
@@ -275,11 +280,12 @@ def check_resume(stored: Mapping, new: Any, *, source: str | os.PathLike = "the 
 
 def _from_before_the_schema(flat: dict[str, Any]) -> dict[str, Any]:
     """A stored config of a run started before the schema, in its fields: its ``algo``/``budget``/``task``
-    sections only fed the final keys (``algo.name`` is ``preset``), and its ``agent.batch_size=None`` meant
-    the whole buffer batch."""
+    sections only fed the final keys (``algo.name`` is ``preset``), ``eval.modes`` is ``eval.looks``, and its
+    ``agent.batch_size=None`` meant the whole buffer batch."""
     if "algo.name" not in flat:
         return flat
-    out = {k: v for k, v in flat.items() if not k.startswith(("algo.", "budget.", "task."))}
+    out = {k: v for k, v in flat.items() if not k.startswith(("algo.", "budget.", "task.")) and k != "eval.modes"}
+    out["eval.looks"] = flat.get("eval.modes", [])
     out["preset"] = flat["algo.name"]
     if out.get("agent.batch_size") is None:
         out["agent.batch_size"] = out.get("buffer.batch_size")
