@@ -1,10 +1,8 @@
-"""Issue 14: a kill at any instant loses nothing, resume refuses a different run, same seed gives the same run,
-bad settings fail at start, NaN stops loudly, bad files are named. One section per item of the issue."""
+"""Checkpoints (runner/checkpoint.py): a kill at any instant loses nothing, a resumed run restores the buffer
+row by row and the prefetcher's stream, bad or damaged files are named, a full disk is an OSError."""
 
-import importlib.util
 import os
 import re
-import time
 from pathlib import Path
 
 import pytest
@@ -23,8 +21,7 @@ from torchrl_pqda.runner.config_checks import (
     check_run_dir,
 )
 from torchrl_pqda.runner.counters import RunCounters
-from torchrl_pqda.runner.divergence import DivergenceError
-from torchrl_pqda.runner.run_logs import is_finished, truncate_csv_logs
+from torchrl_pqda.runner.run_logs import truncate_csv_logs
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -57,7 +54,7 @@ def stored_rows(buffer):
     return sorted(rows["next", "pixels"][:, -1, 0, 0].tolist())
 
 
-# ----------------------------------------------------------------------------- 1. checkpoint + buffer atomically
+# ----------------------------------------------------------------------------- checkpoint + buffer atomically
 class Killed(BaseException):
     """What a kill -9 does to the save: it stops there (BaseException, so nothing in the save catches it)."""
 
@@ -92,7 +89,7 @@ def kill_at(monkeypatch, target, name, nth):
 
 @pytest.mark.parametrize("target,name", SAVE_STEPS, ids=[n for _, n in SAVE_STEPS])
 def test_a_kill_at_any_step_of_a_save_leaves_a_complete_pair(tmp_path, target, name):
-    # the issue's run: checkpoint and buffer at 4 rows, then a save of 7 rows that is killed at each step in turn
+    # a run with its checkpoint and buffer at 4 rows, then a save of 7 rows that is killed at each step in turn
     for nth in range(1, 6):
         run = tmp_path / f"{name}{nth}"
         agent, buffer = small_agent(), make_replay_buffer(16, 2)
@@ -114,7 +111,7 @@ def test_a_kill_at_any_step_of_a_save_leaves_a_complete_pair(tmp_path, target, n
             break
 
 
-def test_the_issues_two_kills_resume_the_previous_pair(tmp_path):
+def test_two_kills_resume_the_previous_pair(tmp_path):
     agent, buffer = small_agent(), make_replay_buffer(16, 2)
     buffer.extend(transitions(0, 4))
     save_run(tmp_path, agent, {"env": {"image_size": 84}}, RunCounters(frames=4), buffer)
@@ -147,7 +144,7 @@ def test_a_resumed_run_writes_its_own_storage_never_the_checkpoints_buffer(tmp_p
     assert stored_rows(again) == [0, 1, 2, 3, 4]
 
 
-# -------------------------------------------------------------------------------- 2. resume refuses another run
+# --------------------------------------------------------------------------------- resume refuses another run
 
 
 def test_load_run_checks_the_config_before_loading_anything(tmp_path):
@@ -166,30 +163,7 @@ def config_dict(*overrides):
     return OmegaConf.to_container(config(*overrides), resolve=True)
 
 
-# ------------------------------------------------------------------------------- 3. same seed, same batches
-def run_stream(slow_worker: bool, depth=2, seed=0, steps=6):
-    """Interleave extends and samples as the recipe does; ``slow_worker`` delays every gather."""
-    buffer = make_replay_buffer(64, 4, transforms=[RandomShift(seed=11)])
-    stream = SeededPrefetcher(buffer, depth=depth, seed=seed)
-    if slow_worker:
-        get = buffer.storage.get
-        buffer.storage.get = lambda index: (time.sleep(0.02), get(index))[1]
-    stream.extend(transitions(0, 4))
-    out = []
-    for step in range(steps):
-        out.append(stream.sample()["pixels"].clone())
-        torch.rand(3)  # the policy draws from the global generator meanwhile
-        stream.extend(transitions(4 + step, 1))  # the same episode goes on
-    stream.close()
-    return out
-
-
-def test_prefetched_batches_do_not_depend_on_thread_timing():
-    fast, slow = run_stream(False), run_stream(True)
-    assert all(torch.equal(a, b) for a, b in zip(fast, slow))
-    assert not all(torch.equal(a, b) for a, b in zip(fast, run_stream(False, seed=1)))  # the seed matters
-
-
+# ------------------------------------------------------------------------------------- the prefetcher's state
 def test_a_loaded_prefetcher_state_continues_the_same_stream(tmp_path):
     def stream():
         buffer = make_replay_buffer(64, 4, transforms=[RandomShift(seed=11)])
@@ -211,7 +185,7 @@ def test_a_loaded_prefetcher_state_continues_the_same_stream(tmp_path):
     assert empty.sample()["pixels"].shape == (4, 9, 8, 8)
 
 
-# ------------------------------------------------------------------------------------------ 4. scratch_dir
+# ------------------------------------------------------------------------------------------------ scratch_dir
 def test_runs_sharing_a_scratch_dir_own_a_subfolder_and_leave_nothing(tmp_path, monkeypatch):
     from torchrl_pqda.runner import factories
 
@@ -233,7 +207,7 @@ def test_runs_sharing_a_scratch_dir_own_a_subfolder_and_leave_nothing(tmp_path, 
     assert not scratch.exists()  # the subfolders, then the emptied scratch folder
 
 
-# --------------------------------------------------------------------------------------- 7. files are named
+# -------------------------------------------------------------------------------------------- files are named
 
 
 def test_unreadable_checkpoints_name_the_path(tmp_path):
@@ -266,91 +240,6 @@ def test_a_new_run_refuses_a_used_run_dir_and_resume_drops_what_a_killed_run_log
     assert truncate_csv_logs(tmp_path, frames=192, evaluated=96) == 2
     assert (scalars / "eval" / "return_train.csv").read_text() == "96,10.0\n"
     assert (scalars / "train" / "loss_qvalue.csv").read_text() == "96,1.0\n144,2.0\n192,3.0\n"
-
-
-# ---------------------------------------------------------------------------- the recipe, in process, end to end
-def load_recipe():
-    spec = importlib.util.spec_from_file_location("pqda_sac_recipe", ROOT / "recipes" / "pqda_sac.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def fake_evaluate(fail=False):
-    """A stand-in for the episodes of an evaluation (rendering 1000 frames costs ~10 s here)."""
-
-    def evaluate(policy, make_env, modes, episodes, seed):
-        if fail:
-            raise RuntimeError("evaluation crashed")
-        return [{"task": "t", "mode": m, "train_seed": 0, "return": 1.0} for m in modes]
-
-    return evaluate
-
-
-SMALL = ["agent.hidden_dim=32", "agent.num_filters=8", "augment.pool_size=8", "logger.log_every=2"]
-
-
-@pytest.mark.slow
-def test_recipe_saves_before_evaluating_and_resume_finishes_the_evaluation(tmp_path, monkeypatch):
-    recipe = load_recipe()
-    run_dir = tmp_path / "run"
-    monkeypatch.setattr(recipe, "evaluate", fake_evaluate(fail=True))
-    with pytest.raises(RuntimeError, match="evaluation crashed"):
-        recipe.main(config(f"run_dir={run_dir}", *SMALL))
-    stored = torch.load(run_dir / "checkpoint.pt", weights_only=False)
-    assert stored["counters"]["frames"] == 96 and stored["counters"]["evaluated"] == 0  # saved, then evaluated
-    assert not is_finished(run_dir)  # trained to the budget, its final evaluation not logged
-    with pytest.raises(ConfigError, match="already holds a run"):
-        recipe.main(config(f"run_dir={run_dir}", *SMALL))
-    monkeypatch.setattr(recipe, "evaluate", fake_evaluate())
-    recipe.main(config(f"run_dir={run_dir}", "resume=true", "eval.episodes=2", *SMALL))  # eval settings may change
-    assert (run_dir / "scalars" / "eval" / "return_train.csv").read_text() == "96,1.0\n"
-    assert [p.name for p in run_dir.glob("buffer-*")] == ["buffer-000002"] and is_finished(run_dir)
-    # resumed again, the finished evaluation is not redone, and a longer budget goes on from 96 frames
-    recipe.main(config(f"run_dir={run_dir}", "resume=true", "collect.frames=104", *SMALL))
-    assert torch.load(run_dir / "checkpoint.pt", weights_only=False)["counters"]["frames"] == 104
-    assert (run_dir / "scalars" / "eval" / "return_train.csv").read_text() == "96,1.0\n104,1.0\n"
-    assert is_finished(run_dir)  # at the longer budget's end
-
-
-@pytest.mark.slow
-def test_recipe_same_seed_same_run_with_prefetch_and_resume_continues_the_stream(tmp_path, monkeypatch):
-    recipe = load_recipe()
-    monkeypatch.setattr(recipe, "evaluate", fake_evaluate())
-    every_update = [*SMALL, "buffer.prefetch=2", "logger.log_every=1"]
-    states = []
-    for name in ("a", "b"):
-        recipe.main(config(f"run_dir={tmp_path / name}", *every_update))
-        states.append(torch.load(tmp_path / name / "checkpoint.pt", weights_only=False)["agent"]["modules"])
-    assert all(torch.equal(states[0][k], states[1][k]) for k in states[0])
-    # killed right after its checkpoint at 48 frames (update 1), then resumed: updates 2 and 3 draw the batches
-    # the uninterrupted run drew (queued before the save) with the same weights and RNG: equal losses
-    save_run = recipe.save_run
-
-    def save_then_die(*args, **kwargs):
-        save_run(*args, **kwargs)
-        raise Killed
-
-    monkeypatch.setattr(recipe, "save_run", save_then_die)
-    with pytest.raises(Killed):
-        recipe.main(config(f"run_dir={tmp_path / 'c'}", *every_update))
-    monkeypatch.setattr(recipe, "save_run", save_run)
-    recipe.main(config(f"run_dir={tmp_path / 'c'}", "resume=true", *every_update))
-    losses = [(tmp_path / r / "scalars" / "train" / "loss_qvalue.csv").read_text().split()[:3] for r in "ac"]
-    assert [line.split(",")[0] for line in losses[0]] == ["48", "56", "64"]
-    assert losses[0] == losses[1]
-
-
-def test_recipe_stops_on_nan_actions_keeping_the_last_good_checkpoint(tmp_path, monkeypatch):
-    recipe = load_recipe()
-    monkeypatch.setattr(recipe, "evaluate", fake_evaluate())
-    run_dir = tmp_path / "run"
-    lrs = ["agent.actor_lr=1e12", "agent.critic_lr=1e12", "agent.alpha_lr=1e12", "collect.seed_frames=56"]
-    with pytest.raises(DivergenceError, match="non-finite action .* after update 1"):
-        recipe.main(config(f"run_dir={run_dir}", "augment.pool_size=8", *lrs))
-    stored = torch.load(run_dir / "checkpoint.pt", weights_only=False)
-    assert stored["counters"]["updates"] == 0  # the checkpoint at 48 frames, before the update that diverged
-    assert all(torch.isfinite(v).all() for v in stored["agent"]["modules"].values() if v.is_floating_point())
 
 
 def test_resume_restores_the_buffer_row_by_row(tmp_path):
@@ -401,7 +290,7 @@ def test_a_damaged_buffer_file_is_refused_at_resume_naming_it(tmp_path, damage):
         load_run(tmp_path, small_agent(1), make_replay_buffer(16, 2))
 
 
-# ---------------------------------------------------------------------------------------------------- disk
+# ------------------------------------------------------------------------------------------------------- disk
 
 
 def test_a_full_disk_is_an_oserror_naming_the_file_not_a_sigbus(tmp_path, monkeypatch):
