@@ -13,6 +13,7 @@ draw and gather from the pool (``ImageFolderBackground``) and from the stream (`
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import tempfile
 import time
@@ -70,6 +71,7 @@ def main() -> None:
     args = p.parse_args()
     torch.set_num_threads(1)
     command = bench_command()
+    load = os.getloadavg()[0]  # other work on the cores slows the workers: said in the table
     with tempfile.TemporaryDirectory() as tmp:
         root, kb = _folder(Path(tmp), args.files, args.side)
         rows = []
@@ -85,12 +87,13 @@ def main() -> None:
     base = rows[0][1]
     setting = (f"{args.files} JPEGs of {args.side}x{args.side} ({kb:.0f} kB each on average) in 50 category folders; "
                f"batches of {args.batch} samples x 3 frames at 84x84 (static motion); medians of {args.rounds} "
-               "batches, one torch thread. The machine was shared with two training runs: compare within the table.")
+               f"batches, one torch thread; load average {load:.1f} on {os.cpu_count()} cores at the start (other "
+               "processes slow the decoding workers): compare within the table.")
     lines = [f"`{command}`", "", setting, "",
              "| source | ms per batch | x the pool | update's wait per batch (ms) |", "|---|---:|---:|---:|",
              *(f"| {name} | {t * 1e3:.1f} | {t / base:.1f} | {w * 1e3:.1f} |" for name, t, w in rows)]
     write_results(output_stem(args), {"command": command, "files": args.files, "file_kb": kb, "batch": args.batch,
-                             "workers": args.workers,
+                             "workers": args.workers, "load_average": load,
                              "rows": [{"source": n, "seconds": t, "wait_seconds": w} for n, t, w in rows]}, lines)
 
 
