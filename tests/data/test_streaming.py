@@ -1,5 +1,6 @@
 """The streamed image folder: fresh images every batch from the whole folder, seeded, bounded, picked for a large
-folder."""
+folder; the streamed clip folder: a bounded cache of decoded clips that the stream refreshes, seeded, picked for a
+folder of many clips."""
 
 from pathlib import Path
 
@@ -8,8 +9,17 @@ import numpy as np
 import pytest
 import torch
 
-from torchrl_pqda.data.backgrounds import background_frames, make_background
-from torchrl_pqda.data.streaming import StreamingImageBackground, random_resized_crop
+from torchrl_pqda.data.backgrounds import (
+    STREAM_CLIPS,
+    VideoFolderBackground,
+    background_frames,
+    make_background,
+)
+from torchrl_pqda.data.streaming import (
+    StreamingImageBackground,
+    StreamingVideoBackground,
+    random_resized_crop,
+)
 from torchrl_pqda.transforms import FBDATransform
 
 FILES = 5000
@@ -84,3 +94,72 @@ def test_random_resized_crop_keeps_size_and_flips():
     assert all(f.shape == (8, 8, 3) for f in flips)
     left_white = [f[:, 0].mean() > f[:, -1].mean() for f in flips]
     assert 0 < sum(left_white) < 20  # flipped about half the time
+
+
+CLIPS, FRAMES = 20, 6
+
+
+@pytest.fixture(scope="module")
+def clips(tmp_path_factory) -> Path:
+    """20 DAVIS-style frame folders of 6 frames: frame t of clip c is a solid colour with R = 10 c, G = 20 t."""
+    root = tmp_path_factory.mktemp("davis") / "480p"
+    for c in range(CLIPS):
+        folder = root / f"clip{c:02d}"
+        folder.mkdir(parents=True)
+        for t in range(FRAMES):
+            cv2.imwrite(str(folder / f"{t:05d}.png"), np.full((24, 32, 3), (0, 20 * t, 10 * c), np.uint8))
+    return root
+
+
+def _clip_frame(backgrounds: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(clip, frame) of each background frame ``[..., 3, H, W]``, read back from its colour."""
+    px = backgrounds[..., :, 4, 4].long()
+    return (px[..., 0] + 5) // 10, (px[..., 1] + 10) // 20
+
+
+def test_a_clip_stream_keeps_a_bounded_cache_and_shows_every_clip(clips):
+    src = StreamingVideoBackground(clips, size=16, cache_clips=4, refresh_every=1, workers=0, seed=0)
+    assert src.num_files == CLIPS and len(background_frames(src)) == CLIPS  # what the disjointness check reads
+    seen = set()
+    for i in range(30):
+        bg = src.take(src.draw(8, 3, torch.Generator().manual_seed(i), "video"), 16)
+        assert bg.shape == (8, 3, 3, 16, 16) and src.pool.shape[0] == 4 * FRAMES  # four clips held, no more
+        clip, frame = _clip_frame(bg)
+        assert (clip == clip[:, :1]).all()  # one clip per sample ...
+        assert (frame[:, 1:] - frame[:, :-1] == 1).all()  # ... its consecutive frames
+        seen |= set(clip[:, 0].tolist())
+    assert seen == set(range(CLIPS)) and src.clips_seen == 4 + 29  # one clip replaced per draw after the first
+
+
+def test_same_seed_same_clip_stream_with_workers(clips):
+    def stream(workers, seed=1):
+        src = StreamingVideoBackground(clips, size=16, cache_clips=3, refresh_every=2, workers=workers, seed=seed)
+        out = [src.take(src.draw(6, 3, torch.Generator().manual_seed(i), "video"), 16) for i in range(8)]
+        src.close()
+        return torch.stack(out)
+
+    inline = stream(0)
+    assert torch.equal(inline, stream(2)) and not torch.equal(inline, stream(0, seed=2))
+
+
+def test_a_folder_of_many_clips_is_streamed_and_one_of_few_decoded_whole(clips, tmp_path):
+    assert not isinstance(make_background(clips, size=16), StreamingVideoBackground)  # an image tree, as Places365
+    streamed = make_background(clips, size=16, clips=True)  # read as clips (what motion="video" asks for)
+    assert isinstance(streamed, StreamingVideoBackground) and streamed.pool.shape[0] == STREAM_CLIPS * FRAMES
+    streamed.close()
+    few = tmp_path / "few"
+    for c in range(3):
+        (few / f"clip{c}").mkdir(parents=True)
+        cv2.imwrite(str(few / f"clip{c}" / "00000.png"), np.full((24, 32, 3), 40 * c, np.uint8))
+    assert isinstance(make_background(few, size=16, clips=True), VideoFolderBackground)
+    fbda = FBDATransform(background=str(clips), motion="video", seed=0)  # a training clip folder of frame folders
+    from tensordict import TensorDict
+
+    td = TensorDict(pixels=torch.zeros(4, 9, 16, 16, dtype=torch.uint8),
+                    mask=torch.zeros(4, 3, 16, 16, dtype=torch.uint8), batch_size=[4])
+    fbda(td)
+    assert isinstance(fbda.background, StreamingVideoBackground)
+    fbda.background.close()
+    with pytest.raises(ValueError, match="cache_clips must be an int >= 1"):
+        StreamingVideoBackground(clips, cache_clips=0)
+

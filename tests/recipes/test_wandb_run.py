@@ -49,7 +49,7 @@ def test_an_offline_wandb_run_holds_what_the_recipe_logged(tmp_path):
     assert run.run_group == "pqda-cartpole-swingup" and run.display_name == run_dir.name  # a sweep's group
     config = {item.key for r in records if r.WhichOneof("record_type") in ("run", "config")
               for item in (r.run.config.update if r.WhichOneof("record_type") == "run" else r.config.update)}
-    assert {"algo", "agent", "augment", "seed"} <= config
+    assert {"preset", "agent", "augment", "seed"} <= config
     logged = {item.key or "/".join(item.nested_key) for r in records if r.WhichOneof("record_type") == "history"
               for item in r.history.item}
     assert {"train/loss_qvalue", "train/loss_paqc", "eval/return_train", "mask/iou", "probe/ratio_own"} <= logged

@@ -15,7 +15,7 @@ from torchrl_pqda.data.frame_stack_buffer import (
 )
 from torchrl_pqda.data.prefetch import SeededPrefetcher, sampling_generators
 from torchrl_pqda.data.replay import STORED_KEYS, make_replay_buffer, select_stored
-from torchrl_pqda.data.streaming import StreamingImageBackground
+from torchrl_pqda.data.streaming import StreamingImageBackground, StreamingVideoBackground
 
 __all__ = [
     "STORED_KEYS",
@@ -27,6 +27,7 @@ __all__ = [
     "SeededPrefetcher",
     "SkimageBackground",
     "StreamingImageBackground",
+    "StreamingVideoBackground",
     "VideoFolderBackground",
     "default_background",
     "make_background",

@@ -31,6 +31,7 @@ from torchrl_pqda.media import (
 )
 
 __all__ = [
+    "STREAM_CLIPS",
     "BackgroundSpec",
     "ImageFolderBackground",
     "LazyBackground",
@@ -206,8 +207,13 @@ def default_background(pool_size: int = 1024, size: int | Sequence[int] = 84, se
 
 def background_frames(
     kind_or_path: Literal["skimage"] | str | os.PathLike | FrameSource | BackgroundSource | None,
+    clips: bool = False,
 ) -> FrameSource | None:
     """The files a background value of :func:`make_background` reads, listed, not decoded (``None`` for none).
+
+    A folder is a video folder when it holds a video file, else an image tree (searched recursively); with
+    ``clips`` it is read as clips: its videos, else its DAVIS-style frame folders (the augmentations'
+    ``motion="video"``).
 
     What a run's augmentation trains on, compared with what its evaluation shows before anything is built
     (:func:`torchrl_pqda.evaluation.sources.check_disjoint`).
@@ -235,7 +241,14 @@ def background_frames(
         raise FileNotFoundError(
             f"background {str(kind_or_path)!r}: expected 'skimage', a folder of images or videos, or a video file"
         )
+    if clips:
+        return FrameSource.clips(path)
     return FrameSource.videos(path) if list_videos(path) else FrameSource.images(path)
+
+
+#: A clip folder with more clips is streamed (:class:`~torchrl_pqda.data.streaming.StreamingVideoBackground`, this
+#: many decoded at once); a smaller one is decoded whole at start (DMC-GB's video_easy: 10 clips).
+STREAM_CLIPS = 16
 
 
 def make_background(
@@ -244,6 +257,7 @@ def make_background(
     pool_size: int = 1024,
     max_frames: int | None = None,
     seed: int = 0,
+    clips: bool = False,
 ) -> BackgroundSource:
     """Builds a background source from a config value.
 
@@ -252,12 +266,14 @@ def make_background(
             more files than ``pool_size`` is streamed: :class:`~torchrl_pqda.data.streaming.StreamingImageBackground`,
             fresh images every batch, ``pool_size`` a batch; a smaller one is decoded once into a pool), a folder
             of videos (detected: a folder holding any :data:`~torchrl_pqda.media.VIDEO_EXTENSIONS` file is a video
-            folder), a single video file, a :class:`~torchrl_pqda.media.FrameSource` (images become an image pool,
+            folder; one with more than :data:`STREAM_CLIPS` clips is streamed through a cache of that many,
+            :class:`~torchrl_pqda.data.streaming.StreamingVideoBackground`), a single video file, a :class:`~torchrl_pqda.media.FrameSource` (images become an image pool,
             clips a video pool), or an already built :class:`BackgroundSource` (returned as is).
         size: ``(H, W)`` of the pool (the observation size).
         pool_size: pool size for image sources.
         max_frames: frames per clip for video sources.
-        seed: seed of image crops.
+        seed: seed of image crops (and of a streamed clip folder's order).
+        clips: read a folder as clips (see :func:`background_frames`).
 
     Raises:
         FileNotFoundError: a path that does not exist (the message names it and the accepted values).
@@ -270,13 +286,17 @@ def make_background(
         return kind_or_path
     if isinstance(kind_or_path, str) and kind_or_path.lower() in ("skimage", "default"):
         return SkimageBackground(pool_size=pool_size, size=size, seed=seed)
-    frames = background_frames(kind_or_path)
+    frames = background_frames(kind_or_path, clips=clips)
     if frames.is_still and len(frames) > pool_size:  # more files than a pool holds: fresh images every batch
         from torchrl_pqda.data.streaming import StreamingImageBackground
 
         return StreamingImageBackground(frames, size=size, batch=pool_size, seed=seed)
     if frames.is_still:
         return ImageFolderBackground(frames, pool_size=pool_size, size=size, seed=seed)
+    if len(frames) > STREAM_CLIPS:  # more clips than are worth decoding at start: a refreshed cache of them
+        from torchrl_pqda.data.streaming import StreamingVideoBackground
+
+        return StreamingVideoBackground(frames, size=size, cache_clips=STREAM_CLIPS, max_frames=max_frames, seed=seed)
     return VideoFolderBackground(frames, size=size, max_frames=max_frames)
 
 
@@ -294,6 +314,8 @@ class LazyBackground:
         spec: a :data:`BackgroundSpec`.
         pool_size: pool size when built from a config value.
         seed: seed of the pool's crops when built from a config value.
+        clips: a folder is read as clips (videos, else DAVIS-style frame folders; for ``motion="video"``), not
+            as an image tree (a folder of frame folders is both: Places365's and DAVIS's layouts are alike).
 
     Raises:
         TypeError: ``spec`` is none of those.
@@ -304,7 +326,7 @@ class LazyBackground:
         (True, (16, 16))
     """
 
-    def __init__(self, spec: BackgroundSpec, pool_size: int, seed: int) -> None:
+    def __init__(self, spec: BackgroundSpec, pool_size: int, seed: int, clips: bool = False) -> None:
         if spec is not None and not isinstance(spec, (BackgroundSource, FrameSource, str, os.PathLike)):
             raise TypeError(
                 f"background must be a BackgroundSource, 'skimage', a folder/video path or None, got {spec!r}"
@@ -312,6 +334,7 @@ class LazyBackground:
         self.spec = spec
         self.pool_size = pool_size
         self.seed = seed
+        self.clips = clips
         self.source = spec if isinstance(spec, BackgroundSource) else None
         self._lock = threading.Lock()
 
@@ -322,7 +345,8 @@ class LazyBackground:
         if self.source is None:
             with self._lock:
                 if self.source is None:
-                    self.source = make_background(self.spec, size=size, pool_size=self.pool_size, seed=self.seed)
+                    self.source = make_background(self.spec, size=size, pool_size=self.pool_size, seed=self.seed,
+                                                  clips=getattr(self, "clips", False))
         return self.source
 
     def __getstate__(self) -> dict:

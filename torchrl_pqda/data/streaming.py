@@ -29,7 +29,7 @@ from torch.utils.data import DataLoader, Dataset, Sampler
 from torchrl_pqda.data.background_source import BackgroundDraw, BackgroundSource, Motion
 from torchrl_pqda.media import FrameSource, as_size, load_image
 
-__all__ = ["StreamingImageBackground", "random_resized_crop"]
+__all__ = ["StreamingImageBackground", "StreamingVideoBackground", "random_resized_crop"]
 
 
 def random_resized_crop(img: np.ndarray, size: tuple[int, int], rng: np.random.Generator,
@@ -86,6 +86,26 @@ class _Stream(Dataset):
         else:
             raise ValueError(f"eight random files of the stream failed to decode (the last: {path!r})")
         return torch.from_numpy(random_resized_crop(img, self.size, rng, self.scale)).permute(2, 0, 1)
+
+
+class _ClipStream(Dataset):
+    """Clip ``i`` of a seeded stream of whole clips (a new random order of every clip per pass), decoded at the
+    frame size as uint8 ``[T, 3, H, W]``; an undecodable clip is an empty tensor (the consumer takes the next)."""
+
+    def __init__(self, frames: FrameSource, size: tuple[int, int], seed: int, max_frames: int | None) -> None:
+        self.frames, self.size, self.seed, self.max_frames = frames, size, seed, max_frames
+
+    def __len__(self) -> int:
+        return 2**62
+
+    def __getitem__(self, i: int) -> torch.Tensor:
+        epoch, k = divmod(i, len(self.frames))
+        item = int(np.random.default_rng([self.seed, epoch]).permutation(len(self.frames))[k])
+        try:
+            clip = self.frames.decode(item, size=self.size, max_frames=self.max_frames)
+        except Exception:  # noqa: BLE001 - any decoder failure: an unreadable clip, skipped
+            return torch.empty(0, 3, *self.size, dtype=torch.uint8)
+        return torch.from_numpy(clip).permute(0, 3, 1, 2).contiguous()
 
 
 class _Count(Sampler):
@@ -193,3 +213,100 @@ class StreamingImageBackground(BackgroundSource):
     def __repr__(self) -> str:
         return (f"{type(self).__name__}({self.num_files} files under {str(self.root)!r}, fresh images every batch "
                 f"at {self.size[0]}x{self.size[1]}, {self.workers} workers)")
+
+
+class StreamingVideoBackground(BackgroundSource):
+    """The clips of a large video folder through a bounded cache of decoded clips that workers keep refreshing.
+
+    :class:`~torchrl_pqda.data.backgrounds.VideoFolderBackground` decodes every clip once, at start (DMC-GB's 50
+    video_hard clips here: 25k frames, 505 MB at 84x84, minutes of decoding). This source holds ``cache_clips``
+    decoded clips; every ``refresh_every`` draws the oldest is replaced by the next clip of a seeded stream (every
+    clip once per pass, in a new random order each pass), decoded ahead by ``DataLoader`` worker processes, so
+    that over a run every clip of the folder is seen while memory stays at ``cache_clips`` clips. Draws are those
+    of a pool of the cached clips (``motion="video"``: consecutive frames of one clip; other motions: its frames
+    as stills). Same seed, same clips in the same order, whatever the worker count.
+
+    Args:
+        root: a folder of videos (DMC-GB's ``video{i}.mp4``) or of DAVIS-style frame folders, or a clip
+            :class:`~torchrl_pqda.media.FrameSource`.
+        size: ``(H, W)`` of the frames (the observation size).
+        cache_clips: decoded clips held at once (memory: ``cache_clips * max_frames * 3 * H * W`` bytes at most).
+        refresh_every: draws between two replacements of a cached clip.
+        workers: ``DataLoader`` worker processes (0: decoded in the calling thread).
+        max_frames: at most this many frames decoded per clip.
+        seed: the stream's seed.
+
+    Attributes:
+        frames: every clip of the folder (what the disjointness check against evaluation reads).
+        wait_seconds: total time :meth:`draw` waited for the workers.
+        draws: number of draws; ``clips_seen``: clips decoded so far.
+    """
+
+    def __init__(self, root: str | os.PathLike | FrameSource, size: int | Sequence[int] = 84, cache_clips: int = 16,
+                 refresh_every: int = 16, workers: int = 2, max_frames: int | None = 500, seed: int = 0) -> None:
+        frames = root if isinstance(root, FrameSource) else FrameSource.clips(root)
+        if frames.is_still:
+            raise ValueError("StreamingVideoBackground needs clips (videos or frame folders), got still images")
+        for name, value, low in (("cache_clips", cache_clips, 1), ("refresh_every", refresh_every, 1),
+                                 ("workers", workers, 0)):
+            if not isinstance(value, int) or value < low:
+                raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
+        self.frames, self.root, self.num_files = frames, frames.root, len(frames)
+        self.refresh_every, self.workers, self.seed = refresh_every, workers, seed
+        self._stream = _ClipStream(frames, as_size(size), seed, max_frames)
+        self._clips_iter = None
+        self.wait_seconds, self.draws, self.clips_seen = 0.0, 0, 0
+        self._device = None
+        self._cache = [self._next_clip() for _ in range(min(cache_clips, len(frames)))]
+        self._oldest = 0
+        self._set_pool()
+
+    def _next_clip(self) -> torch.Tensor:
+        if self._clips_iter is None:
+            context = "fork" if self.workers and "fork" in mp.get_all_start_methods() else None  # as the images'
+            self._clips_iter = iter(DataLoader(self._stream, batch_size=None, sampler=_Count(self.clips_seen),
+                                               num_workers=self.workers, prefetch_factor=2 if self.workers else None,
+                                               persistent_workers=self.workers > 0, multiprocessing_context=context))
+        for _ in range(len(self.frames)):  # an unreadable clip: the next one of the stream
+            clip = next(self._clips_iter)
+            self.clips_seen += 1
+            if len(clip):
+                return clip
+        raise ValueError(f"no clip of the {len(self.frames)} under {str(self.root)!r} decodes")
+
+    def _set_pool(self) -> None:
+        pool = torch.cat(self._cache)
+        BackgroundSource.__init__(self, pool if self._device is None else pool.to(self._device),
+                                  clip_lengths=[len(c) for c in self._cache])
+
+    def to(self, device: torch.device | str) -> StreamingVideoBackground:
+        self._device = device
+        return super().to(device)
+
+    def draw(self, n: int, num_frames: int, generator: torch.Generator | None = None,
+             motion: Motion | None = None) -> BackgroundDraw:
+        """A draw from the cached clips (see :meth:`BackgroundSource.draw`); every ``refresh_every`` draws the
+        oldest cached clip is first replaced by the stream's next."""
+        if self.draws and self.draws % self.refresh_every == 0:
+            t0 = time.perf_counter()
+            self._cache[self._oldest] = self._next_clip()
+            self.wait_seconds += time.perf_counter() - t0
+            self._oldest = (self._oldest + 1) % len(self._cache)
+            self._set_pool()
+        self.draws += 1
+        return super().draw(n, num_frames, generator, motion)._replace(pool=self.pool)
+
+    def close(self) -> None:
+        """Stop the worker processes (they also stop when the source is garbage-collected)."""
+        self._clips_iter = None
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state["_clips_iter"] = None  # a copy continues the stream with workers of its own
+        return state
+
+    def __repr__(self) -> str:
+        return (f"{type(self).__name__}({self.num_files} clips under {str(self.root)!r}, {len(self._cache)} "
+                f"decoded at {self.size[0]}x{self.size[1]}, one replaced every {self.refresh_every} draws, "
+                f"{self.workers} workers)")
+

@@ -129,7 +129,8 @@ class FBDATransform(SamplingTransform):
         self.hue = jitter_range(hue, "hue", center=0.0, bound=(-0.5, 0.5))
         self.jitter = jitter
         self.motion = check_motion(motion, owner)
-        self._background = LazyBackground(background, pool_size=pool_size, seed=0 if seed is None else seed)
+        self._background = LazyBackground(background, pool_size=pool_size, seed=0 if seed is None else seed,
+                                          clips=self.motion == "video")
 
     @property
     def background(self) -> BackgroundSource | None:

@@ -65,7 +65,8 @@ class RandomOverlay(SamplingTransform):
         super().__init__(in_keys=in_keys, out_keys=out_keys, seed=seed)
         self.alpha = float(alpha)
         self.motion = check_motion(motion, type(self).__name__)
-        self._background = LazyBackground(background, pool_size=pool_size, seed=0 if seed is None else seed)
+        self._background = LazyBackground(background, pool_size=pool_size, seed=0 if seed is None else seed,
+                                          clips=self.motion == "video")
 
     @property
     def background(self) -> BackgroundSource | None:
