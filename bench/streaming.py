@@ -7,7 +7,12 @@ draw and gather from the pool (``ImageFolderBackground``) and from the stream (`
 ``--update-ms`` between batches, as an update would (the wait is what the update would lose). Writes
 ``<out>.md`` and ``<out>.json``.
 
+With ``--clips DIR`` (a clip folder) it compares the clip sources instead: the folder decoded whole at start
+(``VideoFolderBackground``) against its stream through a cache of ``STREAM_CLIPS`` clips
+(``StreamingVideoBackground``): start time, pool memory, cost per batch and the update's wait.
+
     python -m bench.streaming --files 5000 --batch 128 --workers 2 --update-ms 150
+    python -m bench.streaming --clips ../shared/data/dmcgb/video_hard --rounds 64 --name streaming_clips
 """
 
 from __future__ import annotations
@@ -24,8 +29,9 @@ import numpy as np
 import torch
 
 from bench._timing import add_output, bench_command, output_stem, write_results
-from torchrl_pqda.data.backgrounds import ImageFolderBackground
-from torchrl_pqda.data.streaming import StreamingImageBackground
+from torchrl_pqda.data.backgrounds import STREAM_CLIPS, ImageFolderBackground, VideoFolderBackground
+from torchrl_pqda.data.streaming import StreamingImageBackground, StreamingVideoBackground
+from torchrl_pqda.media import FrameSource
 
 
 def _folder(root: Path, files: int, side: int) -> tuple[Path, float]:
@@ -67,11 +73,14 @@ def main() -> None:
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--update-ms", type=float, default=150.0, help="the pause between batches, as an update's")
     p.add_argument("--rounds", type=int, default=20)
+    p.add_argument("--clips", default=None, help="a clip folder: compare the clip sources on it instead")
     add_output(p, "results/bench", "streaming")
     args = p.parse_args()
     torch.set_num_threads(1)
     command = bench_command()
     load = os.getloadavg()[0]  # other work on the cores slows the workers: said in the table
+    if args.clips:
+        return _clips(args, command, load)
     with tempfile.TemporaryDirectory() as tmp:
         root, kb = _folder(Path(tmp), args.files, args.side)
         rows = []
@@ -95,6 +104,33 @@ def main() -> None:
     write_results(output_stem(args), {"command": command, "files": args.files, "file_kb": kb, "batch": args.batch,
                              "workers": args.workers, "load_average": load,
                              "rows": [{"source": n, "seconds": t, "wait_seconds": w} for n, t, w in rows]}, lines)
+
+
+def _clips(args, command: str, load: float) -> None:
+    clips, rows = FrameSource.clips(args.clips), []
+    for name, build in (("decoded whole at start (VideoFolderBackground)",
+                         lambda: VideoFolderBackground(clips, size=84)),
+                        (f"streamed, {STREAM_CLIPS} clips cached, {args.workers} workers (StreamingVideoBackground)",
+                         lambda: StreamingVideoBackground(clips, size=84, cache_clips=STREAM_CLIPS,
+                                                          refresh_every=STREAM_CLIPS, workers=args.workers))):
+        t0 = time.perf_counter()
+        src = build()
+        start = time.perf_counter() - t0
+        per_batch, wait = _per_batch(src, args.batch, args.rounds, args.update_ms / 1e3)
+        rows.append((name, start, src.pool.numel() / 2**20, per_batch, wait))
+        getattr(src, "close", lambda: None)()
+    setting = (f"{clips.describe()}, at 84x84; batches of {args.batch} samples x 3 consecutive frames "
+               f"(motion video), medians of {args.rounds} batches with {args.update_ms:.0f} ms between them (the "
+               f"stream replaces a clip every {STREAM_CLIPS} batches); one torch thread; load average {load:.1f} on "
+               f"{os.cpu_count()} cores at the start.")
+    lines = [f"`{command}`", "", setting, "",
+             "| source | start (s) | pool (MB) | ms per batch | update's wait per batch (ms) |",
+             "|---|---:|---:|---:|---:|",
+             *(f"| {n} | {st:.1f} | {mb:.0f} | {t * 1e3:.1f} | {w * 1e3:.1f} |" for n, st, mb, t, w in rows)]
+    write_results(output_stem(args), {"command": command, "clips": args.clips, "batch": args.batch,
+                                      "load_average": load,
+                                      "rows": [{"source": n, "start_seconds": st, "pool_mb": mb, "seconds": t,
+                                                "wait_seconds": w} for n, st, mb, t, w in rows]}, lines)
 
 
 if __name__ == "__main__":
