@@ -5,14 +5,17 @@ another mask, augmentation or term fails (made as a bug in a copy: ``svea.yaml``
 ``consistency: paqc``; this test failed on both).
 """
 
+import re
 from pathlib import Path
 
 import pytest
+from omegaconf import OmegaConf
 
 from torchrl_pqda.runner.config import compose
 from torchrl_pqda.runner.factories import make_mask_factory, make_sampling_transforms
 
 ROOT = Path(__file__).resolve().parents[2]
+MISSING = object()
 NEXT = "('next', 'pixels')"
 SHIFT = ("RandomShift", ["pixels"], ["pixels"])
 SHIFT_MASK = ("RandomShift", ["pixels", "mask"], ["pixels", "mask"])
@@ -65,3 +68,16 @@ def test_preset_builds_what_the_table_says(preset):
            for t in make_sampling_transforms(cfg)]
     assert got == [(name, list(i), list(o)) for name, i, o in transforms]
     assert (cfg.agent.consistency, cfg.method.kind) == (consistency, method)
+
+
+def test_the_hyperparameter_table_names_keys_that_exist():
+    """Every config key in ``results/methods/hyperparameters.md``'s "ours" column is one of the composed config's."""
+    table = ROOT / "results" / "methods" / "hyperparameters.md"
+    if not table.exists():
+        pytest.skip(f"{table} is not in this checkout")
+    cfg = compose("budget=paper", "algo=soda")
+    ours = [line.split("|")[-2] for line in table.read_text().splitlines() if line.count("|") >= 5]
+    keys = {k for cell in ours for k in re.findall(r"`((?:agent|collect|buffer|env|eval|augment|mask|method|budget|task|algo)\.[\w.]+)`",
+                                                  cell)}
+    assert len(keys) > 20
+    assert [k for k in sorted(keys) if OmegaConf.select(cfg, k, default=MISSING) is MISSING] == []
