@@ -77,7 +77,7 @@ def test_the_hyperparameter_table_names_keys_that_exist():
         pytest.skip(f"{table} is not in this checkout")
     cfg = compose("budget=paper", "algo=soda")
     ours = [line.split("|")[-2] for line in table.read_text().splitlines() if line.count("|") >= 5]
-    keys = {k for cell in ours for k in re.findall(r"`((?:agent|collect|buffer|env|eval|augment|mask|method|budget|task|algo)\.[\w.]+)`",
-                                                  cell)}
+    key = r"`((?:agent|collect|buffer|env|eval|augment|mask|method|budget|task|algo)\.[\w.]+)`"  # old sections too
+    keys = {k for cell in ours for k in re.findall(key, cell)}
     assert len(keys) > 20
     assert [k for k in sorted(keys) if OmegaConf.select(cfg, k, default=MISSING) is MISSING] == []
