@@ -83,6 +83,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
         frames = training_frames(cfg)
         check_disjoint({f"{path}'s {k}": v for k, v in frames.items()}, sources, modes)
         trained_on |= {f"{k} = {v.describe()}" for k, v in frames.items()}
+    few_clips = sources.too_few_clips(modes, args.episodes)  # a video mean over a few clips is theirs, not the level's
+    for warning in few_clips:
+        print(f"warning: {warning}", file=sys.stderr)
     records: list[dict] = []
     with tqdm(total=len(paths) * len(modes) * args.episodes, desc="eval", unit="ep") as bar:
         for path, policy, cfg in loaded:
@@ -98,9 +101,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
     rows = summarise(records)
     write_csv(records, out / "episodes.csv")
     table = markdown_table(rows)
+    warnings = "".join(f"Warning: {w}\n\n" for w in few_clips)
     (out / "summary.md").write_text(
         f"`{command}`\n\nCheckpoints: {', '.join(paths)}\n\n{table}\n\n"
-        f"Test sources (video clips walked in order, one per episode):\n\n{sources_table(records)}\n\n"
+        f"Test sources (video clips walked in order, one per episode):\n\n{sources_table(records)}\n\n{warnings}"
         f"Training backgrounds (the checkpoints' augmentation): {'; '.join(sorted(trained_on)) or 'none'}\n"
     )
     bar_chart(rows, out / "summary.png", title=f"{len(paths)} checkpoint(s), {args.episodes} episodes per mode")

@@ -77,7 +77,8 @@ def test_cli_with_checkpoints(tmp_path):
         (0, 42, "train"), (0, 42, "video_hard"), (1, 43, "train"), (1, 43, "video_hard")}
     assert (out / "episodes.csv").is_file() and (out / "summary.png").is_file()
     summary = (out / "summary.md").read_text()
-    assert f"| video_hard | {clips}: 2 videos | – |" in summary and "Training backgrounds" in summary
+    assert f"| video_hard | {clips}: 2 videos | – | 1 |" in summary and "Training backgrounds" in summary
+    assert f"Warning: video_hard: 1 episodes show 1 of its 2 clips ({clips}); walk at least 2" in summary
     # a checkpoint that trained on those clips is refused before any episode runs
     save_agent_checkpoint(tmp_path / "aug.pt", agent, {"env": dict(ENV_CFG), "seed": 0,
                                                       "augment": {"kind": "fbda", "background": str(clips),

@@ -206,6 +206,20 @@ def test_records_and_tables_name_the_source_of_each_mode(tmp_path):
     assert sources_table([{"mode": "train"}]) == ""  # records of files written before the columns
 
 
+def test_records_name_the_clip_each_episode_showed(tmp_path):
+    src = EvalSources(video_hard=str(_clips(tmp_path / "clips", 3)))
+    corners = []  # the sky pixel of every frame the policy saw: the clip's grey level
+    policy = TensorDictModule(lambda p: (corners.append(float(p[..., 0, 0].float().mean())), torch.zeros(1))[1],
+                              ["pixels"], ["action"])
+    recs = evaluate(policy, mode_env_factory(ENV_CFG, sources=src), ["train", "video_hard"], episodes=4, seed=4,
+                    sources=src, max_steps=2)
+    clips = [r["clip"] for r in recs if r["mode"] == "video_hard"]
+    assert [r["clip"] for r in recs if r["mode"] == "train"] == [""] * 4
+    assert clips == [1, 2, 0, 1]  # seed 4 starts at 4 % 3, one clip per episode, in order
+    assert corners[8::2] == pytest.approx([35 * (c + 1) for c in clips], abs=8)  # the frames are those clips'
+    assert sources_table(recs).splitlines()[-1] == f"| video_hard | {src.describe('video_hard')['video_source']} | – | 3 |"
+
+
 def test_aggregate_writes_the_sources_under_its_final_table(tmp_path):
     import runpy
 
@@ -217,4 +231,4 @@ def test_aggregate_writes_the_sources_under_its_final_table(tmp_path):
     write_csv(recs, tmp_path / "eval" / "episodes.csv")
     main = runpy.run_path(str(ROOT / "recipes" / "aggregate.py"))["main"]
     main([str(tmp_path / "eval"), "--out", str(tmp_path / "agg"), "--reps", "10"])
-    assert "| video_hard | v: 5 videos | – |" in (tmp_path / "agg" / "summary.md").read_text()
+    assert "| video_hard | v: 5 videos | – | – |" in (tmp_path / "agg" / "summary.md").read_text()

@@ -43,7 +43,7 @@ __all__ = [
 #: DMC-GB: the test env's seed is the train seed + 42.
 TEST_SEED_OFFSET = 42
 RECORD_FIELDS = ("checkpoint", "preset", "task", "train_seed", "env_seed", "mode", "episode", "return", "length",
-                 "video_source", "color_source")
+                 "video_source", "color_source", "clip")
 
 EnvFactory = Callable[[str, int], EnvBase]
 
@@ -132,8 +132,9 @@ def evaluate(
         task: the task name stored in the records.
         train_seed: the training seed stored in the records (default ``seed - 42``).
         sources: the sources ``env_factory`` was given (:func:`mode_env_factory`), described in every record
-            (``video_source``, ``color_source``; :meth:`~torchrl_pqda.evaluation.sources.EvalSources.describe`);
-            ``None`` leaves those columns empty (unknown: the factory may be anything).
+            (``video_source``, ``color_source``; :meth:`~torchrl_pqda.evaluation.sources.EvalSources.describe`),
+            with the index of the clip (or image) each episode of a video level showed (``clip``); ``None`` leaves
+            those columns empty (unknown: the factory may be anything).
         max_steps: truncate episodes after this many agent steps (smoke runs only).
         progress: called with the number of episodes finished after each rollout (e.g. ``tqdm.update``).
 
@@ -158,6 +159,7 @@ def evaluate(
     for mode in modes:
         env = env_factory(mode, seed)
         described = {"video_source": "", "color_source": ""} if sources is None else sources.describe(mode)
+        clip_for = _clip_walk(sources, mode, seed)
         try:
             done_eps = 0
             while done_eps < episodes:
@@ -171,7 +173,7 @@ def evaluate(
                     records.append({
                         "checkpoint": checkpoint, "preset": preset, "task": task, "train_seed": train_seed,
                         "env_seed": seed, "mode": mode, "episode": done_eps, "return": float(r), "length": int(length),
-                        **described,
+                        **described, "clip": clip_for(done_eps) if clip_for else "",
                     })
                     done_eps += 1
                 if progress is not None:
@@ -179,6 +181,14 @@ def evaluate(
         finally:
             env.close()
     return records
+
+
+def _clip_walk(sources: EvalSources | None, mode: str, seed: int) -> Callable[[int], int] | None:
+    """``episode -> clip index`` of a video level's walk in the env seeded ``seed`` (the envs of a batched env
+    share it: :meth:`~torchrl_pqda.envs.looks.Look.for_workers`); ``None`` for a mode that walks no clips."""
+    if sources is None or mode not in LOOKS or getattr(LOOKS[mode], "video", None) is None:
+        return None
+    return getattr(sources.look(mode)(seed), "clip_for", None)
 
 
 def summarise(records: Iterable[dict], reps: int = 0) -> list[dict]:

@@ -25,10 +25,13 @@ from torchrl_pqda.envs.color_sets import load_color_file
 from torchrl_pqda.envs.looks import COLOR_MODES, LOOKS, VIDEO_MODES, Look
 from torchrl_pqda.media import FrameSource, VideoClips
 
-__all__ = ["DMCGB_CLIPS", "EvalSources", "check_disjoint", "sources_table", "training_frames"]
+__all__ = ["DMCGB_CLIPS", "MIN_CLIPS", "EvalSources", "check_disjoint", "sources_table", "training_frames"]
 
 #: How many clips DMControl-GB has per video level (``video_easy/video0-9``, ``video_hard/video0-99``).
 DMCGB_CLIPS = {"video_easy": 10, "video_hard": 100}
+#: The fewest clips a video level's mean should walk (or all of them, where it has fewer): a mean over a few
+#: clips is a mean over those clips (one study read PQDA level with SAC on video_hard clips 0-4, far above on 5-14).
+MIN_CLIPS = 30
 #: The looks' clip sources: DMC-GB's two video levels and the ``distracting_cs`` backgrounds.
 VIDEO_SOURCES = (*VIDEO_MODES, "distracting_cs")
 #: The augmentations that pasted ``augment.background`` in configs from before ``augment.kinds``.
@@ -142,6 +145,27 @@ class EvalSources:
         return look.with_sources(video_dir=None if video is None else getattr(self, video),
                                  color_file=None if color is None else getattr(self, color))
 
+    def too_few_clips(self, modes: Iterable[str], episodes: int) -> list[str]:
+        """One warning per video mode whose ``episodes`` (one clip each, walked in order) show fewer than
+        :data:`MIN_CLIPS` of its clips (or fewer than all, where it has fewer).
+
+        Examples:
+            >>> EvalSources().too_few_clips(["train", "video_hard"], episodes=3)  # 5 embedded photographs
+            ['video_hard: 3 episodes show 3 of its 5 clips (embedded photographs); walk at least 5 (--episodes 5)']
+        """
+        warnings = []
+        for mode in modes:
+            video = getattr(LOOKS.get(mode), "video", None)
+            if video is None:
+                continue
+            have = len(self.video_frames(video))
+            need = min(MIN_CLIPS, have)
+            if episodes < need:
+                where = "embedded photographs" if getattr(self, video) is None else getattr(self, video)
+                warnings.append(f"{mode}: {episodes} episodes show {episodes} of its {have} clips ({where}); "
+                                f"walk at least {need} (--episodes {need})")
+        return warnings
+
     def describe(self, mode: str) -> dict[str, str]:
         """``{"video_source": ..., "color_source": ...}`` of ``mode``: one line each, ``""`` for a level the
         mode does not have (the columns :func:`~torchrl_pqda.evaluation.evaluate` writes in every record)."""
@@ -233,24 +257,37 @@ def check_disjoint(training: Mapping[str, FrameSource], sources: EvalSources, mo
 
 
 def sources_table(records: Sequence[Mapping]) -> str:
-    """The markdown table of which source each mode of ``records`` used (``""`` when none records one).
+    """The markdown table of which source each mode of ``records`` used (``""`` when none records one), and how
+    many distinct clips (or images) its episodes showed per checkpoint (``clip`` column; "–" in files written
+    before it): a video mean over 5 of 50 clips is not the level's mean.
 
     Raises:
         ValueError: one mode's records name different sources (their returns cannot be averaged).
 
     Examples:
-        >>> print(sources_table([{"mode": "video_hard", "video_source": "v/: 5 videos", "color_source": ""}]))
-        | mode | video source | colour source |
-        |---|---|---|
-        | video_hard | v/: 5 videos | – |
+        >>> recs = [{"mode": "video_hard", "video_source": "v/: 50 videos", "color_source": "", "checkpoint": c,
+        ...          "clip": (42 + e) % 50} for c in ("a.pt", "b.pt") for e in range(30)]
+        >>> print(sources_table(recs))
+        | mode | video source | colour source | clips shown |
+        |---|---|---|---|
+        | video_hard | v/: 50 videos | – | 30 |
     """
     seen: dict[str, set] = {}
+    clips: dict[str, dict[str, set]] = {}  # mode -> checkpoint -> clips its episodes showed
     for r in records:
         if r.get("video_source") or r.get("color_source"):
             seen.setdefault(r["mode"], set()).add((r.get("video_source") or "", r.get("color_source") or ""))
+        if r.get("clip") not in (None, ""):
+            clips.setdefault(r["mode"], {}).setdefault(r.get("checkpoint", ""), set()).add(int(r["clip"]))
     clash = {m: sorted(s) for m, s in seen.items() if len(s) > 1}
     if clash:
         raise ValueError(f"episodes of one mode were evaluated on different sources: {clash}")
-    lines = ["| mode | video source | colour source |", "|---|---|---|"]
-    lines += [f"| {m} | {v or '–'} | {c or '–'} |" for m, ((v, c),) in ((m, tuple(s)) for m, s in seen.items())]
+
+    def shown(mode: str) -> str:
+        counts = sorted({len(c) for c in clips.get(mode, {}).values()})
+        return "–" if not counts else str(counts[0]) if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
+
+    lines = ["| mode | video source | colour source | clips shown |", "|---|---|---|---|"]
+    lines += [f"| {m} | {v or '–'} | {c or '–'} | {shown(m) if v else '–'} |"
+              for m, ((v, c),) in ((m, tuple(s)) for m, s in seen.items())]
     return "\n".join(lines) if seen else ""
