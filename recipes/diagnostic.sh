@@ -8,6 +8,13 @@
 #   recipes/diagnostic.sh                                   # every variant, seed 0 (then SEEDS="1")
 #   VARIANTS="drq static" SEEDS="0 1" recipes/diagnostic.sh  # some of them
 #   recipes/diagnostic.sh --list                            # the variants and their overrides
+#   recipes/diagnostic.sh --report [RUN_ROOT ...]           # keep logs, evaluate finished runs, tabulate
+#
+# --report (from any checkout; RUN_ROOT defaults to $DIAG_OUT, each holding <variant>/<preset>-s<seed>): keeps every
+# run's logs in $REPORT/<variant>/ (recipes/keep_runs.py), evaluates each finished run's checkpoint on the train
+# look and video_hard, $EPISODES episodes each (50: every clip of a 50-clip copy once, walked in order), into
+# $REPORT/<variant>/<preset>-s<seed>/final/ (kept when its checkpoint is not newer), and writes $REPORT/probe.md
+# (recipes/probe_curves.py over every kept run).
 #
 # DMCGB_ROOT: DMC-GB's data (video_hard/ is evaluated; the video variant trains on video_easy/'s clips, which the
 # evaluation does not show). Keep the checkout at one commit while the runs last (a worktree pinned to it).
@@ -37,6 +44,34 @@ svea_per_frame|svea|augment.motion=per_frame
 "
 ALL=$(echo "$TABLE" | cut -d'|' -f1 | xargs)
 VARIANTS=${VARIANTS:-$ALL}
+
+if [ "${1:-}" = "--report" ]; then
+  shift
+  PY=${PY:-.venv/bin/python}
+  REPORT=${REPORT:-results/diagnostic}
+  EPISODES=${EPISODES:-50}
+  export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}" MUJOCO_GL=${MUJOCO_GL:-egl} OMP_NUM_THREADS=1
+  shopt -s nullglob
+  for root in "${@:-$DIAG_OUT}"; do
+    for run in "$root"/*/*-s*/; do
+      run=${run%/}; variant=$(basename "$(dirname "$run")"); kept="$REPORT/$variant/$(basename "$run")"
+      "$PY" recipes/keep_runs.py "$run" --out "$REPORT/$variant" || exit 1
+      ckpt="$run/checkpoint.pt"
+      if ! "$PY" -c "import sys; from torchrl_pqda.runner.run_logs import is_finished; sys.exit(not is_finished('$run'))"; then
+        echo "$run: not finished, not evaluated"
+      elif [ -f "$kept/final/episodes.csv" ] && ! [ "$ckpt" -nt "$kept/final/episodes.csv" ]; then
+        echo "$run: evaluated ($kept/final), kept"
+      else
+        "$PY" recipes/eval_cvdmc.py --ckpt "$ckpt" --looks train,video_hard --episodes "$EPISODES" \
+          --dmcgb-root "$DMCGB_ROOT" --out "$kept/final" || exit 1
+      fi
+    done
+  done
+  kept=("$REPORT"/*/*-s*/)
+  [ ${#kept[@]} -gt 0 ] || { echo "no runs under ${*:-$DIAG_OUT}" >&2; exit 1; }
+  frames=$(seq -s, 8000 8000 "$FRAMES"),$FRAMES
+  exec "$PY" recipes/probe_curves.py "${kept[@]%/}" --frames "$frames" --out "$REPORT"
+fi
 
 if [ "${1:-}" = "--list" ]; then
   echo "$TABLE" | grep -v '^$' | while IFS='|' read -r name preset overrides; do

@@ -31,6 +31,8 @@ from pathlib import Path
 from torchrl_pqda.runner.run_logs import find_config, is_finished
 
 BAR = re.compile(r"^.*?\d+/\d+ \[[\d:]+<[^\]]*\]")  # a tqdm bar: "pqda: 1%| | 1234/100000 [01:23<45:06, ...]"
+#: A kept run's final evaluation (``recipes/eval_cvdmc.py --out <kept run>/final``), which keeping the run again keeps.
+FINAL = "final"
 STAMP = re.compile(r"^(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ) (start|finished|stopped)", re.MULTILINE)
 ELAPSED = re.compile(r"\[(?:(\d+):)?(\d+):(\d\d)<")  # a tqdm bar's elapsed time: [1:02:03< or [02:03<
 
@@ -64,9 +66,10 @@ def keep_run(run_dir: Path, out: Path) -> Path:
     if not scalars:
         raise FileNotFoundError(f"run {str(run_dir)!r} has no csv scalars under scalars/: is it a csv-logged run?")
     dest = out / run_dir.name
-    if dest.exists():
-        shutil.rmtree(dest)
-    dest.mkdir(parents=True)
+    dest.mkdir(parents=True, exist_ok=True)
+    for old in dest.iterdir():  # a run kept again replaces its logs; its final evaluation (FINAL) stays
+        if old.name != FINAL:
+            shutil.rmtree(old) if old.is_dir() else old.unlink()
     shutil.copyfile(config, dest / "config.yaml")
     for f in scalars:
         target = dest / f.relative_to(run_dir)

@@ -1,7 +1,9 @@
 """The invariance probe and the returns of runs, side by side at chosen frames: one markdown table.
 
 Reads each run's csv logs (a run dir, or one kept by ``recipes/keep_runs.py``): ``scalars/probe/ratio_<view>.csv``
-and ``scalars/eval/return_<mode>.csv``. A run that has not reached a frame shows ``-`` there.
+and ``scalars/eval/return_<mode>.csv``. A run that has not reached a frame shows ``-`` there. Runs with a final
+evaluation (``<run>/final/episodes.csv``, ``recipes/eval_cvdmc.py --out <run>/final``) get a second table: per mode,
+the episodes, the clips they showed, mean ± std over episodes and a 95 % bootstrap interval of the mean.
 
 Usage:
     python recipes/probe_curves.py results/diagnostic/*/pqda-s0 --frames 16000,40000,70000,100000 \
@@ -11,8 +13,13 @@ Usage:
 from __future__ import annotations
 
 import argparse
+import csv
+import sys
 from pathlib import Path
 
+import numpy as np
+
+from torchrl_pqda.evaluation.aggregate import stratified_bootstrap_ci
 from torchrl_pqda.runner.run_logs import read_scalars
 
 
@@ -34,13 +41,39 @@ def table(runs: list[Path], frames: list[int]) -> list[str]:
     return lines
 
 
+def final_table(runs: list[Path]) -> list[str]:
+    """Rows ``run | mode | episodes | clips | mean ± std | 95 % interval`` of the runs' final evaluations."""
+    lines = []
+    for run in runs:
+        episodes = run / "final" / "episodes.csv"
+        if not episodes.is_file():
+            continue
+        with episodes.open() as f:
+            rows = list(csv.DictReader(f))
+        for mode in dict.fromkeys(r["mode"] for r in rows):
+            returns = np.array([float(r["return"]) for r in rows if r["mode"] == mode])
+            clips = {r.get("clip") for r in rows if r["mode"] == mode} - {None, ""}
+            low, high = stratified_bootstrap_ci(returns, np.mean, reps=10_000)
+            lines.append(f"| {run.parent.name}/{run.name} | {mode} | {returns.size} | {len(clips) or '-'} | "
+                         f"{returns.mean():.0f} ± {returns.std():.0f} | [{low:.0f}, {high:.0f}] |")
+    head = ["| run | mode | episodes | clips | mean ± std over episodes | 95 % interval of the mean |",
+            "|---|---|---:|---:|---:|---:|"]
+    return head + lines if lines else []
+
+
 def main(argv: list[str] | None = None) -> list[str]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("runs", nargs="+", help="run dirs (or kept runs)")
     p.add_argument("--frames", default="40000,70000,100000", help="frames to show, comma-separated")
     p.add_argument("--out", default=None, help="folder: the table is <out>/probe.md (default: print only)")
     args = p.parse_args(argv)
-    lines = table([Path(r) for r in args.runs], [int(f) for f in args.frames.split(",")])
+    runs = [Path(r) for r in args.runs]
+    command = "python recipes/probe_curves.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    lines = [f"`{command}`", "", *table(runs, [int(f) for f in args.frames.split(",")])]
+    final = final_table(runs)
+    if final:
+        lines += ["", "Final evaluation (`<run>/final`, `recipes/eval_cvdmc.py`; one seed: the interval is over "
+                      "episodes, not seeds):", "", *final]
     print("\n".join(lines))
     if args.out:
         out = Path(args.out) / "probe.md"

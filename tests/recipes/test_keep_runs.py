@@ -42,6 +42,11 @@ def test_kept_run_reads_back_as_the_run(tmp_path):
     strip = lambda points: [{k: v for k, v in p.items() if k != "run"} for p in points]
     assert strip(read_eval_points([kept])) == strip(read_eval_points([run]))
     assert read_eval_points([kept])[1]["return"] == 200.0
+    (kept / "final").mkdir()
+    (kept / "final" / "episodes.csv").write_text("mode,return\n")  # eval_cvdmc --out <kept run>/final
+    (kept / "scalars" / "train" / "stale.csv").write_text("1,2\n")
+    KEEP["main"]([str(run), "--out", str(tmp_path / "kept")])  # kept again: new logs, the final evaluation stays
+    assert (kept / "final" / "episodes.csv").is_file() and not (kept / "scalars" / "train" / "stale.csv").exists()
 
 
 def test_log_keeps_each_segments_last_bar_only():

@@ -22,7 +22,20 @@ def test_rows_per_run_and_frame_with_missing_values_dashed(tmp_path):
     b = _run(tmp_path, "static", {"eval/return_train": [(4000, 90.0)]})
     main = runpy.run_path(str(ROOT / "recipes" / "probe_curves.py"))["main"]
     lines = main([str(a), str(b), "--frames", "4000,8000,12000", "--out", str(tmp_path)])
-    assert lines[0] == "| run | frames | return_train | ratio_moving |"
+    assert lines[0].startswith("`python recipes/probe_curves.py ") and lines[1] == ""
+    assert lines[2] == "| run | frames | return_train | ratio_moving |"
     assert "| per_frame/pqda-s0 | 4000 | 100 | 0.81 |" in lines and "| per_frame/pqda-s0 | 8000 | 151 | 0.50 |" in lines
-    assert "| static/pqda-s0 | 4000 | 90 | - |" in lines and not any("12000" in line for line in lines)
+    assert "| static/pqda-s0 | 4000 | 90 | - |" in lines and not any("| 12000 |" in line for line in lines)
     assert (tmp_path / "probe.md").read_text().splitlines() == lines
+
+
+def test_a_final_evaluation_gets_its_own_rows(tmp_path):
+    run = _run(tmp_path, "static", {"eval/return_train": [(4000, 90.0)]})
+    (run / "final").mkdir()
+    rows = [f"{m},{e},{r},{c}" for m, returns in (("train", [100, 200]), ("video_hard", [50, 50, 80]))
+            for e, (r, c) in enumerate(zip(returns, [3, 4, 5] if m == "video_hard" else ["", ""]))]
+    (run / "final" / "episodes.csv").write_text("mode,episode,return,clip\n" + "\n".join(rows) + "\n")
+    main = runpy.run_path(str(ROOT / "recipes" / "probe_curves.py"))["main"]
+    lines = main([str(run), "--frames", "4000"])
+    assert "| static/pqda-s0 | train | 2 | - | 150 ± 50 | [100, 200] |" in lines
+    assert "| static/pqda-s0 | video_hard | 3 | 3 | 60 ± 14 | [50, 80] |" in lines
