@@ -72,8 +72,8 @@ def main(argv: list[str] | None = None) -> list[str]:
     lines = [f"`{command}`", "", *table(runs, [int(f) for f in args.frames.split(",")])]
     final = final_table(runs)
     if final:
-        lines += ["", "Final evaluation (`<run>/final`, `recipes/eval_cvdmc.py`; one seed: the interval is over "
-                      "episodes, not seeds):", "", *final]
+        note = "Final evaluation (`<run>/final`, `recipes/eval_cvdmc.py`; one seed: the interval is over episodes):"
+        lines += ["", note, "", *final]
     print("\n".join(lines))
     if args.out:
         out = Path(args.out) / "probe.md"
