@@ -1,0 +1,48 @@
+"""recipes/clip_table.py: a video mode's returns per clip subset, and presets paired on the same episodes."""
+
+import csv
+import runpy
+from pathlib import Path
+
+import pytest
+
+MAIN = runpy.run_path(str(Path(__file__).resolve().parents[2] / "recipes" / "clip_table.py"))["main"]
+
+
+def _episodes(path: Path, with_clip: bool) -> Path:
+    """Two presets, two seeds, 4 clips walked from env seed 42 + seed: ``a`` scores 100 on clips 0-1 and 300 on
+    2-3, ``b`` 10 less everywhere."""
+    rows = []
+    for preset, minus in (("a", 0), ("b", 10)):
+        for seed in (0, 1):
+            for episode in range(4):
+                clip = (42 + seed + episode) % 4
+                rows.append({"preset": preset, "train_seed": seed, "env_seed": 42 + seed, "mode": "video_hard",
+                             "episode": episode, "return": (100 if clip < 2 else 300) - minus,
+                             "clip": clip if with_clip else "", "checkpoint": f"{preset}-s{seed}.pt"})
+            rows.append({**rows[-1], "mode": "train", "return": 999})  # another mode: not read
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    return path
+
+
+def test_subsets_and_pairs(tmp_path):
+    lines = MAIN([str(_episodes(tmp_path / "e.csv", True)), "--subsets", "0-1,2-3,0-3", "--reps", "200",
+                  "--out", str(tmp_path / "clips.md")])
+    assert "video_hard: 16 episodes over clips 0-3 (4 distinct)." in lines[2]
+    assert "| a | 100 ± 0 (2 seeds) | 300 ± 0 (2 seeds) | 200 ± 0 (2 seeds) |" in lines
+    assert "| b | 90 ± 0 (2 seeds) | 290 ± 0 (2 seeds) | 190 ± 0 (2 seeds) |" in lines
+    assert "| a - b | 4 | 8 | +10 | [+10, +10] | 4 of 4 |" in lines
+    assert (tmp_path / "clips.md").read_text().splitlines() == lines
+
+
+def test_files_without_a_clip_column_need_the_folder_size(tmp_path):
+    path = _episodes(tmp_path / "e.csv", False)
+    with pytest.raises(ValueError, match="--clips-from-seed"):
+        MAIN([str(path)])
+    assert "| a | 100 ± 0 (2 seeds) | 300 ± 0 (2 seeds) |" in MAIN([str(path), "--clips-from-seed", "4",
+                                                                  "--subsets", "0-1,2-3", "--reps", "50"])
+    with pytest.raises(ValueError, match="ranges like"):
+        MAIN([str(path), "--clips-from-seed", "4", "--subsets", "low-high"])
