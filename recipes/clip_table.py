@@ -14,9 +14,14 @@ The clip of an episode is the ``clip`` column (written since it exists); files w
 ``--clips-from-seed N``: the walk of an N-clip folder, clip ``(env_seed + episode) % N``
 (:class:`~torchrl_pqda.envs.distraction.VisualDistraction`).
 
+``--labels`` names each file's rows (runs of one preset, told apart by their file), ``--seed`` keeps one training
+seed (runs of one seed share their test env seed, so every pair of them is paired).
+
 Usage:
     python recipes/clip_table.py results/study/video_hard_50clips/episodes.csv --mode video_hard \
         --subsets 0-4,5-14,0-49 --clips-from-seed 50 --out results/study/video_hard_50clips/clips.md
+    python recipes/clip_table.py results/diagnostic/{static,per_frame}/pqda-s0/final/episodes.csv \
+        --labels static,per_frame --subsets 0-49
 """
 
 from __future__ import annotations
@@ -33,12 +38,21 @@ import numpy as np
 from torchrl_pqda.evaluation.aggregate import stratified_bootstrap_ci
 
 
-def read_episodes(paths: list[str], mode: str, clips_from_seed: int | None) -> list[dict]:
-    """The records of ``mode`` with an integer ``clip`` each."""
+def read_episodes(paths: list[str], mode: str, clips_from_seed: int | None, labels: list[str] | None = None,
+                  seed: str | None = None) -> list[dict]:
+    """The records of ``mode`` (of training seed ``seed``, if given) with an integer ``clip`` each; with
+    ``labels`` (one per file), a file's rows are named ``<label>`` (``<label>/<preset>`` where it holds several)."""
+    if labels is not None and len(labels) != len(paths):
+        raise ValueError(f"--labels names {len(labels)} files, got {len(paths)} episodes files")
     rows = []
-    for path in paths:
+    for i, path in enumerate(paths):
         with open(path) as f:
-            rows += [r for r in csv.DictReader(f) if r["mode"] == mode]
+            mine = [r for r in csv.DictReader(f) if r["mode"] == mode and seed in (None, r["train_seed"])]
+        if labels is not None:
+            several = len({r["preset"] for r in mine}) > 1
+            for r in mine:
+                r["preset"] = f"{labels[i]}/{r['preset']}" if several else labels[i]
+        rows += mine
     if not rows:
         raise ValueError(f"no episodes of mode {mode!r} in {paths}")
     for r in rows:
@@ -112,10 +126,14 @@ def main(argv: list[str] | None = None) -> list[str]:
     p.add_argument("--subsets", default="0-4,5-14,0-99", help="clip ranges, inclusive, comma-separated")
     p.add_argument("--clips-from-seed", type=int, default=None,
                    help="files without a clip column: the clip count N of the folder they walked")
+    p.add_argument("--labels", default=None,
+                   help="comma-separated names, one per file (runs of one preset told apart by their file)")
+    p.add_argument("--seed", default=None, help="only the episodes of this training seed")
     p.add_argument("--reps", type=int, default=10_000, help="bootstrap replicates")
     p.add_argument("--out", default=None, help="markdown file to write (default: print only)")
     args = p.parse_args(argv)
-    rows = read_episodes(args.episodes, args.mode, args.clips_from_seed)
+    labels = None if args.labels is None else args.labels.split(",")
+    rows = read_episodes(args.episodes, args.mode, args.clips_from_seed, labels, args.seed)
     command = "python recipes/clip_table.py " + " ".join(sys.argv[1:] if argv is None else argv)
     clips = sorted({r["clip"] for r in rows})
     seen = (f"{args.mode}: {len(rows)} episodes over clips {clips[0]}-{clips[-1]} ({len(clips)} distinct). Per "

@@ -46,3 +46,12 @@ def test_files_without_a_clip_column_need_the_folder_size(tmp_path):
                                                                   "--subsets", "0-1,2-3", "--reps", "50"])
     with pytest.raises(ValueError, match="ranges like"):
         MAIN([str(path), "--clips-from-seed", "4", "--subsets", "low-high"])
+
+
+def test_labels_name_each_files_rows_and_seed_keeps_one(tmp_path):
+    one, two = _episodes(tmp_path / "one.csv", True), _episodes(tmp_path / "two.csv", True)
+    lines = MAIN([str(one), str(two), "--labels", "x,y", "--seed", "1", "--subsets", "0-3", "--reps", "50"])
+    assert "video_hard: 16 episodes over clips 0-3 (4 distinct)." in lines[2]  # 2 files x 2 presets x 4, seed 1
+    assert "| x/a | 200 ± 0 (1 seeds) |" in lines and "| x/a - y/a | 4 | 4 | +0 | [+0, +0] | 0 of 4 |" in lines
+    with pytest.raises(ValueError, match="names 1 files"):
+        MAIN([str(one), str(two), "--labels", "x"])
