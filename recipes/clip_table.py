@@ -92,7 +92,7 @@ def subset_table(rows: list[dict], subsets: list[tuple[int, int]]) -> list[str]:
         cells = []
         for s in subsets:
             seeds = [np.mean(v) for (pp, _, ss), v in sorted(by.items()) if pp == p and ss == s]
-            cells.append(f"{np.mean(seeds):.0f} ± {np.std(seeds):.0f} ({len(seeds)} seeds)" if seeds else "-")
+            cells.append(f"{np.mean(seeds):.0f} ± {np.std(seeds):.0f} ({len(seeds)} seed{'s' * (len(seeds) > 1)})" if seeds else "-")
         lines.append(f"| {p} | " + " | ".join(cells) + " |")
     return lines
 
