@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> list[str]:
     args = p.parse_args(argv)
     runs = [Path(r) for r in args.runs]
     command = "python recipes/probe_curves.py " + " ".join(sys.argv[1:] if argv is None else argv)
-    lines = [f"`{command}`", "", *table(runs, [int(f) for f in args.frames.split(",")])]
+    lines = [f"`{command}`", "", *table(runs, list(dict.fromkeys(int(f) for f in args.frames.split(","))))]
     final = final_table(runs)
     if final:
         note = "Final evaluation (`<run>/final`, `recipes/eval_cvdmc.py`; one seed: the interval is over episodes):"
