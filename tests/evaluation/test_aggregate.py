@@ -154,3 +154,12 @@ def test_episode_files_without_a_preset_need_one(tmp_path):
         read_episodes(path)
     (rec,) = read_episodes(path, preset="sac")
     assert (rec["preset"], rec["train_seed"], rec["return"], rec["length"]) == ("sac", 0, 5.0, 3)
+
+
+def test_a_row_of_one_seed_says_so_instead_of_a_spread():
+    """Issue 32's single-seed rows beside the study's three-seed ones: no ``± 0``, no ``[x, x]`` interval."""
+    scores = [{"task": "t", "mode": "train", "preset": p, "seed": s, "score": v}
+              for p, vals in (("pqda", [100.0, 200.0, 300.0]), ("soda", [250.0])) for s, v in enumerate(vals)]
+    rows = summarise(scores, reps=500)
+    assert markdown_table(rows).splitlines()[2:] == ["| t | pqda | 200 ± 82 |", "| t | soda | 250 (1 seed) |"]
+    assert markdown_table(rows, "iqm").splitlines()[-1] == "| t | soda | 250 (1 seed) |"

@@ -28,6 +28,7 @@ OVERLAY_SIDE = ("RandomOverlay", ["pixels"], ["pixels_overlay"])  # SGQN's and S
 #: preset -> (mask at collection, sampling transforms in order, consistency term, method composed in)
 TABLE = {
     "pqda": (GMM, [SHIFT_MASK, SHIFT_NEXT, FBDA], "paqc", "none"),
+    "pqda_paper": (GMM, [SHIFT_MASK, SHIFT_NEXT, FBDA], "paqc", "none"),
     "sac": (None, [], "none", "none"),
     "drq": (None, [SHIFT, SHIFT_NEXT], "none", "none"),
     "svea": (None, [SHIFT, SHIFT_NEXT, OVERLAY], "svea", "none"),
@@ -68,6 +69,21 @@ def test_preset_builds_what_the_table_says(preset):
            for t in make_sampling_transforms(cfg)]
     assert got == [(name, list(i), list(o)) for name, i, o in transforms]
     assert (cfg.agent.consistency, cfg.method.kind) == (consistency, method)
+
+
+def _leaves(node, prefix=""):
+    for key, value in node.items():
+        yield from _leaves(value, f"{prefix}{key}.") if isinstance(value, dict) else [(f"{prefix}{key}", value)]
+
+
+def test_pqda_paper_is_pqda_with_a_background_per_stacked_frame():
+    """The paper-literal preset differs from ``pqda`` in its name and background motion only (eq. 5, mean over heads)."""
+    pqda, paper = (dict(_leaves(OmegaConf.to_container(compose("budget=smoke", f"algo={p}")))) for p in ("pqda", "pqda_paper"))
+    assert {k for k in pqda.keys() | paper.keys() if pqda.get(k, MISSING) != paper.get(k, MISSING)} == {"preset", "augment.motion"}
+    assert (paper["augment.motion"], paper["agent.clean_action"], paper["agent.reduce_heads"]) == ("per_frame", "buffer", "mean")
+    fbda = next(t for t in make_sampling_transforms(compose("budget=smoke", "algo=pqda_paper", "augment.pool_size=8"))
+                if type(t).__name__ == "FBDATransform")
+    assert fbda.motion == "per_frame"
 
 
 def test_the_hyperparameter_table_names_keys_that_exist():

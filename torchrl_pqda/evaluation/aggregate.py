@@ -213,6 +213,8 @@ def summarise(
 def _cell(row: dict | None, stat: str) -> str:
     if row is None:
         return "-"
+    if row.get("seeds") == 1:  # no spread and no interval over one seed: say so instead of "± 0" and "[x, x]"
+        return f"{row['mean']:.0f} (1 seed)"
     if stat == "iqm":
         return f"{row['iqm']:.0f} [{row['ci_low']:.0f}, {row['ci_high']:.0f}]"
     return f"{row['mean']:.0f}" if np.isnan(row["std"]) else f"{row['mean']:.0f} ± {row['std']:.0f}"
@@ -224,7 +226,8 @@ def markdown_table(rows: Sequence[dict], stat: str = "mean_std", *, row_keys: Se
 
     Args:
         rows: rows of :func:`summarise` (keys absent from a row read as empty).
-        stat: ``"mean_std"`` (``mean ± std``, DMC-GB's table) or ``"iqm"`` (``IQM [low, high]``).
+        stat: ``"mean_std"`` (``mean ± std``, DMC-GB's table) or ``"iqm"`` (``IQM [low, high]``); a row of one
+            seed (``seeds == 1``) reads ``mean (1 seed)`` in both.
         row_keys: the keys naming a line (columns of their own at the left).
         col_key: the key whose values are the columns.
 
