@@ -9,7 +9,9 @@ Each path is searched recursively for
   ``<run_dir>/hydra/.hydra/config.yaml`` for older runs), and
 - ``episodes.csv`` files of ``recipes/eval_cvdmc.py`` (``make eval-cvdmc`` over the sweep's checkpoints); the
   video and colour source of each mode they record goes under the final table (episodes of one mode evaluated on
-  different sources are refused: their returns cannot be averaged).
+  different sources are refused: their returns cannot be averaged). With ``--later-wins`` a seed's mode found in
+  several files is taken from the last path that holds it (a re-evaluation of one mode replacing the older one:
+  ``results/study/summary_50clips/``); the replaced files are listed in ``summary.md``.
 
 Per-seed scores first (the mean over a seed's evaluation episodes, or its curve's value), then over seeds:
 DMControl-GB's mean ± std and rliable's interquartile mean with a stratified-bootstrap 95 % interval
@@ -59,6 +61,23 @@ def last_points(points: list[dict]) -> list[dict]:
         if key not in last or p["frames"] >= last[key]["frames"]:
             last[key] = p
     return list(last.values())
+
+
+def episodes_by_file(paths: list[str], preset: str | None) -> list[tuple[Path, list[dict]]]:
+    """Each ``episodes.csv`` under ``paths`` with its records, in the order the paths are given."""
+    files = dict.fromkeys(f for p in paths for f in find_episode_files([p]))
+    return [(f, read_episodes(f, preset=preset)) for f in files]
+
+
+def later_wins(by_file: list[tuple[Path, list[dict]]]) -> tuple[list[dict], list[str]]:
+    """The records of each (task, preset, seed, mode) from the last file holding it, and a line per replacement."""
+    def key(r: dict) -> tuple:
+        return r["task"], r["preset"], r["train_seed"], r["mode"]
+
+    owner = {key(r): f for f, records in by_file for r in records}
+    replaced = sorted({f"{r['mode']}: {f} replaced by {owner[key(r)]}"
+                       for f, records in by_file for r in records if owner[key(r)] != f})
+    return [r for f, records in by_file for r in records if owner[key(r)] == f], replaced
 
 
 def tables(title: str, rows: list[dict], note: str) -> list[str]:
@@ -124,6 +143,8 @@ def main(argv: list[str] | None = None) -> dict[str, list[dict]]:
     p.add_argument("--curve-reps", type=int, default=2000, help="bootstrap replicates per learning-curve point")
     p.add_argument("--band", choices=["std", "ci"], default="std", help="curve band: mean ± std, or the IQM's CI")
     p.add_argument("--title", default="")
+    p.add_argument("--later-wins", action="store_true",
+                   help="a seed's mode in several episodes.csv files: take the last path's (else refused)")
     args = p.parse_args(argv)
     command = "python " + " ".join([Path(sys.argv[0]).as_posix() if argv is None else "recipes/aggregate.py",
                                     *(sys.argv[1:] if argv is None else argv)])
@@ -131,7 +152,8 @@ def main(argv: list[str] | None = None) -> dict[str, list[dict]]:
     if missing:
         raise FileNotFoundError(f"no such path(s): {missing}")
     points = read_eval_points(args.paths)
-    episodes = [r for f in find_episode_files(args.paths) for r in read_episodes(f, preset=args.preset)]
+    by_file = episodes_by_file(args.paths, args.preset)
+    episodes, replaced = later_wins(by_file) if args.later_wins else ([r for _, rs in by_file for r in rs], [])
     sources: dict[tuple, set] = {}
     for r in episodes:
         sources.setdefault((r["task"], r["preset"], r["train_seed"], r["mode"]), set()).add(r.get("checkpoint"))
@@ -151,6 +173,7 @@ def main(argv: list[str] | None = None) -> dict[str, list[dict]]:
                         f"{len(episodes)} episodes; per seed the mean over its episodes, then over seeds.")
         sources = sources_table(episodes)  # which clips and colours each mode showed (episodes.csv columns)
         lines += ["Test sources of each mode:", "", sources, ""] if sources else []
+        lines += ["Replaced by a later path (`--later-wins`):", "", *(f"- {r}" for r in replaced), ""] if replaced else []
     curves: list[dict] = []
     if points:
         last = last_points(points)
