@@ -70,14 +70,18 @@ def episodes_by_file(paths: list[str], preset: str | None) -> list[tuple[Path, l
 
 
 def later_wins(by_file: list[tuple[Path, list[dict]]]) -> tuple[list[dict], list[str]]:
-    """The records of each (task, preset, seed, mode) from the last file holding it, and a line per replacement."""
+    """The records of each (task, preset, seed, mode) from the last file holding it, and a line per replacement.
+
+    The modes keep the order they first appear in (a replaced mode keeps its column in the tables)."""
     def key(r: dict) -> tuple:
         return r["task"], r["preset"], r["train_seed"], r["mode"]
 
     owner = {key(r): f for f, records in by_file for r in records}
     replaced = sorted({f"{r['mode']}: {f} replaced by {owner[key(r)]}"
                        for f, records in by_file for r in records if owner[key(r)] != f})
-    return [r for f, records in by_file for r in records if owner[key(r)] == f], replaced
+    order = {m: i for i, m in enumerate(dict.fromkeys(r["mode"] for _, records in by_file for r in records))}
+    kept = [r for f, records in by_file for r in records if owner[key(r)] == f]
+    return sorted(kept, key=lambda r: order[r["mode"]]), replaced
 
 
 def tables(title: str, rows: list[dict], note: str) -> list[str]:

@@ -181,15 +181,17 @@ def test_later_wins_takes_a_re_evaluated_mode_from_the_last_path(tmp_path):
     """The study's video_hard over 5 clips, re-evaluated over 50: refused as a mix, taken from the later file with
     ``--later-wins`` (train stays the first file's), and the replacement is written down."""
     old = _write_episodes(tmp_path / "eval" / "episodes.csv", [
-        ("s0.pt", 0, "train", [300.0, 300.0], ""), ("s0.pt", 0, "video_hard", [280.0, 290.0], "5 videos")])
+        ("s0.pt", 0, "train", [300.0, 300.0], ""), ("s0.pt", 0, "video_hard", [280.0, 290.0], "5 videos"),
+        ("s0.pt", 0, "video_easy", [310.0, 310.0], "2 videos")])
     new = _write_episodes(tmp_path / "vh50" / "episodes.csv", [("s0.pt", 0, "video_hard", [180.0, 200.0], "50 videos")])
     main = runpy.run_path(str(ROOT / "recipes" / "aggregate.py"))["main"]
     with pytest.raises(ValueError, match="video_hard"):  # two clip sets in one mean
         main([str(old), str(new), "--out", str(tmp_path / "mixed"), "--reps", "100"])
     result = main([str(old), str(new), "--later-wins", "--out", str(tmp_path / "agg"), "--reps", "100"])
     means = {r["mode"]: (r["mean"], r["episodes"]) for r in result["final"]}
-    assert means == {"train": (300.0, 2), "video_hard": (190.0, 2)}
+    assert means == {"train": (300.0, 2), "video_hard": (190.0, 2), "video_easy": (310.0, 2)}
     summary = (tmp_path / "agg" / "summary.md").read_text()
+    assert "| task | preset | train | video_hard | video_easy |" in summary  # the replaced mode keeps its column
     assert f"- video_hard: {old} replaced by {new}" in summary
     result = main([str(new), str(old), "--later-wins", "--out", str(tmp_path / "agg2"), "--reps", "100"])
     assert {r["mode"]: r["mean"] for r in result["final"]}["video_hard"] == 285.0  # the order given decides
