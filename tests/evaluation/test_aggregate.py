@@ -157,7 +157,7 @@ def test_episode_files_without_a_preset_need_one(tmp_path):
 
 
 def test_a_row_of_one_seed_says_so_instead_of_a_spread():
-    """Issue 32's single-seed rows beside the study's three-seed ones: no ``± 0``, no ``[x, x]`` interval."""
+    """A method trained once beside three-seed rows: its row says one seed, no ``± 0``, no ``[x, x]`` interval."""
     scores = [{"task": "t", "mode": "train", "preset": p, "seed": s, "score": v}
               for p, vals in (("pqda", [100.0, 200.0, 300.0]), ("soda", [250.0])) for s, v in enumerate(vals)]
     rows = summarise(scores, reps=500)
