@@ -12,6 +12,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from torchrl_pqda.runner.config import compose
+from torchrl_pqda.runner.config_checks import _flatten
 from torchrl_pqda.runner.factories import make_mask_factory, make_sampling_transforms
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -71,14 +72,9 @@ def test_preset_builds_what_the_table_says(preset):
     assert (cfg.agent.consistency, cfg.method.kind) == (consistency, method)
 
 
-def _leaves(node, prefix=""):
-    for key, value in node.items():
-        yield from _leaves(value, f"{prefix}{key}.") if isinstance(value, dict) else [(f"{prefix}{key}", value)]
-
-
 def test_pqda_paper_is_pqda_with_a_background_per_stacked_frame():
     """The paper-literal preset differs from ``pqda`` in its name and background motion only (eq. 5, mean over heads)."""
-    pqda, paper = (dict(_leaves(OmegaConf.to_container(compose("budget=smoke", f"algo={p}")))) for p in ("pqda", "pqda_paper"))
+    pqda, paper = (_flatten(OmegaConf.to_container(compose("budget=smoke", f"algo={p}"))) for p in ("pqda", "pqda_paper"))
     assert {k for k in pqda.keys() | paper.keys() if pqda.get(k, MISSING) != paper.get(k, MISSING)} == {"preset", "augment.motion"}
     assert (paper["augment.motion"], paper["agent.clean_action"], paper["agent.reduce_heads"]) == ("per_frame", "buffer", "mean")
     fbda = next(t for t in make_sampling_transforms(compose("budget=smoke", "algo=pqda_paper", "augment.pool_size=8"))
