@@ -92,7 +92,12 @@ def subset_table(rows: list[dict], subsets: list[tuple[int, int]]) -> list[str]:
         cells = []
         for s in subsets:
             seeds = [np.mean(v) for (pp, _, ss), v in sorted(by.items()) if pp == p and ss == s]
-            cells.append(f"{np.mean(seeds):.0f} ± {np.std(seeds):.0f} ({len(seeds)} seed{'s' * (len(seeds) > 1)})" if seeds else "-")
+            if not seeds:
+                cells.append("-")
+            elif len(seeds) == 1:  # no spread over one seed: as aggregate's tables, not "± 0"
+                cells.append(f"{seeds[0]:.0f} (1 seed)")
+            else:
+                cells.append(f"{np.mean(seeds):.0f} ± {np.std(seeds):.0f} ({len(seeds)} seeds)")
         lines.append(f"| {p} | " + " | ".join(cells) + " |")
     return lines
 

@@ -52,6 +52,6 @@ def test_labels_name_each_files_rows_and_seed_keeps_one(tmp_path):
     one, two = _episodes(tmp_path / "one.csv", True), _episodes(tmp_path / "two.csv", True)
     lines = MAIN([str(one), str(two), "--labels", "x,y", "--seed", "1", "--subsets", "0-3", "--reps", "50"])
     assert "video_hard: 16 episodes over clips 0-3 (4 distinct)." in lines[2]  # 2 files x 2 presets x 4, seed 1
-    assert "| x/a | 200 ± 0 (1 seed) |" in lines and "| x/a - y/a | 4 | 4 | +0 | [+0, +0] | 0 of 4 |" in lines
+    assert "| x/a | 200 (1 seed) |" in lines and "| x/a - y/a | 4 | 4 | +0 | [+0, +0] | 0 of 4 |" in lines
     with pytest.raises(ValueError, match="names 1 files"):
         MAIN([str(one), str(two), "--labels", "x"])
