@@ -1,5 +1,5 @@
-"""The recipe in process, end to end: it saves before it evaluates, the same seed gives the same run (prefetch
-and resume included), and non-finite actions stop it with the last good checkpoint kept."""
+"""The recipe in process, end to end: it saves before it evaluates, the same seed gives the same run (prefetch,
+resume and evaluations included), and non-finite actions stop it with the last good checkpoint kept."""
 
 import importlib.util
 from pathlib import Path
@@ -93,6 +93,23 @@ def test_recipe_same_seed_same_run_with_prefetch_and_resume_continues_the_stream
     losses = [(tmp_path / r / "scalars" / "train" / "loss_qvalue.csv").read_text().split()[:3] for r in "ac"]
     assert [line.split(",")[0] for line in losses[0]] == ["48", "56", "64"]
     assert losses[0] == losses[1]
+
+
+@pytest.mark.slow
+def test_evaluating_and_probing_mid_run_leave_the_training_as_it_was(tmp_path, monkeypatch):
+    """Runs are compared across evaluation settings (the diagnostic's looks and probe against the study's none), so
+    an evaluation's episodes and the probe must draw none of the random numbers the training draws."""
+    recipe = load_recipe()
+    mid_run = [*SMALL, "algo=svea", "eval.every_frames=48"]  # evaluated at 48 frames, updates after it
+    evaluated, plain = tmp_path / "evaluated", tmp_path / "plain"
+    recipe.main(config(f"run_dir={evaluated}", *mid_run, "eval.looks=[color_hard]", "eval.probe_steps=4"))
+    assert (evaluated / "scalars" / "eval" / "return_color_hard.csv").read_text().startswith("48,")
+    assert (evaluated / "scalars" / "probe" / "ratio_own.csv").read_text().startswith("48,")
+    monkeypatch.setattr(recipe, "evaluate", fake_evaluate())
+    recipe.main(config(f"run_dir={plain}", *mid_run, "eval.probe_steps=0"))
+    states = [torch.load(d / "checkpoint.pt", weights_only=False)["agent"]["modules"] for d in (evaluated, plain)]
+    assert states[0].keys() == states[1].keys()
+    assert all(torch.equal(states[0][k], states[1][k]) for k in states[0])
 
 
 def test_recipe_stops_on_nan_actions_keeping_the_last_good_checkpoint(tmp_path, monkeypatch):
