@@ -3,7 +3,10 @@
 Reads each run's csv logs (a run dir, or one kept by ``recipes/keep_runs.py``): ``scalars/probe/ratio_<view>.csv``
 and ``scalars/eval/return_<mode>.csv``. A run that has not reached a frame shows ``-`` there. Runs with a final
 evaluation (``<run>/final/episodes.csv``, ``recipes/eval_cvdmc.py --out <run>/final``) get a second table: per mode,
-the episodes, the clips they showed, mean ± std over episodes and a 95 % bootstrap interval of the mean.
+the episodes, the clips they showed, mean ± std over episodes and a 95 % bootstrap interval of the mean. Runs that
+logged the consistency term's Q gaps (``scalars/train/q_gap*.csv``, ``PAQCLoss``) get a third: the means of what they
+logged since the previous frame shown, beside the clean Q, so that PAQC's gap splits into the part the
+augmentation moves (``q_gap_view``) and the buffer action's part (``q_gap_action``).
 
 Usage:
     python recipes/probe_curves.py results/diagnostic/*/pqda-s0 --frames 16000,40000,70000,100000 \
@@ -61,6 +64,27 @@ def final_table(runs: list[Path]) -> list[str]:
     return head + lines if lines else []
 
 
+GAPS = ("q_mean", "q_gap", "q_gap_view", "q_gap_action")
+
+
+def gap_table(runs: list[Path], frames: list[int]) -> list[str]:
+    """Rows ``run | frames | q_mean | q_gap | q_gap_view | q_gap_action``: each the mean of the values logged
+    in ``(previous frame shown, frame]`` (``-`` where a run did not log it, as SVEA's ``q_gap_*``)."""
+    lines = []
+    for run in runs:
+        logs = read_scalars(run, "train")
+        if "q_gap" not in logs:
+            continue
+        for low, high in zip([0, *frames], frames):
+            means = [[v for f, v in logs.get(k, []) if low < f <= high] for k in GAPS]
+            if not means[1]:
+                continue
+            shown = [f"{np.mean(v):.2f}" if v else "-" for v in means]
+            lines.append(f"| {run.parent.name}/{run.name} | {low}-{high} | " + " | ".join(shown) + " |")
+    head = ["| run | frames | " + " | ".join(GAPS) + " |", "|---|---|" + "---:|" * len(GAPS)]
+    return head + lines if lines else []
+
+
 def main(argv: list[str] | None = None) -> list[str]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("runs", nargs="+", help="run dirs (or kept runs)")
@@ -69,11 +93,18 @@ def main(argv: list[str] | None = None) -> list[str]:
     args = p.parse_args(argv)
     runs = [Path(r) for r in args.runs]
     command = "python recipes/probe_curves.py " + " ".join(sys.argv[1:] if argv is None else argv)
-    lines = [f"`{command}`", "", *table(runs, list(dict.fromkeys(int(f) for f in args.frames.split(","))))]
+    frames = sorted(dict.fromkeys(int(f) for f in args.frames.split(",")))
+    lines = [f"`{command}`", "", *table(runs, frames)]
     final = final_table(runs)
     if final:
         note = "Final evaluation (`<run>/final`, `recipes/eval_cvdmc.py`; one seed: the interval is over episodes):"
         lines += ["", note, "", *final]
+    gaps = gap_table(runs, frames)
+    if gaps:
+        note = ("The consistency term's Q gaps, each the mean of the values logged in the frames shown (`PAQCLoss`: "
+                "`q_gap` = |Q(s, a) - Q(Aug(s), a*)|, a* = mu(Aug(s)) for PAQC and a for SVEA; `q_gap_view` = "
+                "|Q(s, mu(s)) - Q(Aug(s), mu(Aug(s)))|; `q_gap_action` = |Q(s, a) - Q(s, mu(s))|):")
+        lines += ["", note, "", *gaps]
     print("\n".join(lines))
     if args.out:
         out = Path(args.out) / "probe.md"

@@ -39,3 +39,18 @@ def test_a_final_evaluation_gets_its_own_rows(tmp_path):
     lines = main([str(run), "--frames", "4000"])
     assert "| static/pqda-s0 | train | 2 | - | 150 ± 50 | [100, 200] |" in lines
     assert "| static/pqda-s0 | video_hard | 3 | 3 | 60 ± 14 | [50, 80] |" in lines
+
+
+def test_the_q_gaps_are_averaged_over_each_window_and_svea_shows_dashes(tmp_path):
+    pqda = _run(tmp_path, "static", {"train/q_gap": [(800, 1.0), (1600, 3.0), (4800, 5.0)],
+                                     "train/q_gap_view": [(800, 0.5), (1600, 2.5), (4800, 4.0)],
+                                     "train/q_gap_action": [(800, 0.1), (1600, 0.3), (4800, 0.2)],
+                                     "train/q_mean": [(800, 10.0), (1600, 20.0), (4800, 40.0)]})
+    svea = _run(tmp_path, "svea_static", {"train/q_gap": [(800, 0.25)], "train/q_mean": [(800, 8.0)]})
+    sac = _run(tmp_path, "sac", {"train/q_mean": [(800, 9.0)]})
+    main = runpy.run_path(str(ROOT / "recipes" / "probe_curves.py"))["main"]
+    lines = main([str(pqda), str(svea), str(sac), "--frames", "8000,4000"])
+    head = lines.index("| run | frames | q_mean | q_gap | q_gap_view | q_gap_action |")
+    assert lines[head + 2:] == ["| static/pqda-s0 | 0-4000 | 15.00 | 2.00 | 1.50 | 0.20 |",
+                                "| static/pqda-s0 | 4000-8000 | 40.00 | 5.00 | 4.00 | 0.20 |",
+                                "| svea_static/pqda-s0 | 0-4000 | 8.00 | 0.25 | - | - |"]
