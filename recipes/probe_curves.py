@@ -1,7 +1,8 @@
 """The invariance probe and the returns of runs, side by side at chosen frames: one markdown table.
 
-Reads each run's csv logs (a run dir, or one kept by ``recipes/keep_runs.py``): ``scalars/probe/ratio_<view>.csv``
-and ``scalars/eval/return_<mode>.csv``. A run that has not reached a frame shows ``-`` there. Runs with a final
+Reads each run's csv logs (a run dir, or one kept by ``recipes/keep_runs.py``): ``scalars/eval/return_<mode>.csv``,
+``scalars/probe/ratio_<view>.csv`` and ``scalars/probe/action_gap_<view>.csv`` (the mean ``|mu(s) - mu(view(s))|``
+of the policy's actions on the probe's states). A run that has not reached a frame shows ``-`` there. Runs with a final
 evaluation (``<run>/final/episodes.csv``, ``recipes/eval_cvdmc.py --out <run>/final``) get a second table: per mode,
 the episodes, the clips they showed, mean ± std over episodes and a 95 % bootstrap interval of the mean. Runs that
 logged the consistency term's Q gaps (``scalars/train/q_gap*.csv``, ``PAQCLoss``) get a third: the means of what they
@@ -27,11 +28,13 @@ from torchrl_pqda.runner.run_logs import read_scalars
 
 
 def table(runs: list[Path], frames: list[int]) -> list[str]:
-    """Rows ``run | frames | returns ... | probe ratios ...`` for every run and frame it logged."""
+    """Rows ``run | frames | returns ... | probe ratios ... | probe action gaps ...`` for every run and frame it
+    logged."""
     logs = {run: {**{f"eval/{k}": dict(v) for k, v in read_scalars(run, "eval").items()},
                   **{f"probe/{k}": dict(v) for k, v in read_scalars(run, "probe").items()}} for run in runs}
     columns = sorted({k for log in logs.values() for k in log if k.startswith("eval/return_")})
-    columns += sorted({k for log in logs.values() for k in log if k.startswith("probe/ratio_")})
+    for probed in ("probe/ratio_", "probe/action_gap_"):
+        columns += sorted({k for log in logs.values() for k in log if k.startswith(probed)})
     names = [c.removeprefix("eval/").removeprefix("probe/") for c in columns]
     lines = ["| run | frames | " + " | ".join(names) + " |", "|---|---:|" + "---:|" * len(names)]
     for run, log in logs.items():
@@ -39,7 +42,7 @@ def table(runs: list[Path], frames: list[int]) -> list[str]:
             cells = [log.get(c, {}).get(f) for c in columns]
             if all(v is None for v in cells):
                 continue
-            shown = ["-" if v is None else f"{v:.2f}" if "ratio" in c else f"{v:.0f}" for c, v in zip(columns, cells)]
+            shown = ["-" if v is None else f"{v:.2f}" if c.startswith("probe/") else f"{v:.0f}" for c, v in zip(columns, cells)]
             lines.append(f"| {run.parent.name}/{run.name} | {f} | " + " | ".join(shown) + " |")
     return lines
 

@@ -18,14 +18,15 @@ def _run(root: Path, name: str, points: dict[str, list[tuple[int, float]]]) -> P
 
 def test_rows_per_run_and_frame_with_missing_values_dashed(tmp_path):
     a = _run(tmp_path, "per_frame", {"eval/return_train": [(4000, 100.4), (8000, 150.6)],
-                                     "probe/ratio_moving": [(4000, 0.812), (8000, 0.5)]})
+                                     "probe/ratio_moving": [(4000, 0.812), (8000, 0.5)],
+                                     "probe/action_gap_moving": [(4000, 0.3333)]})
     b = _run(tmp_path, "static", {"eval/return_train": [(4000, 90.0)]})
     main = runpy.run_path(str(ROOT / "recipes" / "probe_curves.py"))["main"]
     lines = main([str(a), str(b), "--frames", "4000,8000,12000", "--out", str(tmp_path)])
     assert lines[0].startswith("`python recipes/probe_curves.py ") and lines[1] == ""
-    assert lines[2] == "| run | frames | return_train | ratio_moving |"
-    assert "| per_frame/pqda-s0 | 4000 | 100 | 0.81 |" in lines and "| per_frame/pqda-s0 | 8000 | 151 | 0.50 |" in lines
-    assert "| static/pqda-s0 | 4000 | 90 | - |" in lines and not any("| 12000 |" in line for line in lines)
+    assert lines[2] == "| run | frames | return_train | ratio_moving | action_gap_moving |"
+    assert "| per_frame/pqda-s0 | 4000 | 100 | 0.81 | 0.33 |" in lines
+    assert "| per_frame/pqda-s0 | 8000 | 151 | 0.50 | - |" in lines and "| static/pqda-s0 | 4000 | 90 | - | - |" in lines and not any("| 12000 |" in line for line in lines)
     assert (tmp_path / "probe.md").read_text().splitlines() == lines
 
 
