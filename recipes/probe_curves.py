@@ -1,13 +1,14 @@
-"""The invariance probe and the returns of runs, side by side at chosen frames: one markdown table.
+"""The invariance probe and the returns of runs, side by side at chosen frames: markdown tables.
 
-Reads each run's csv logs (a run dir, or one kept by ``recipes/keep_runs.py``): ``scalars/eval/return_<mode>.csv``,
-``scalars/probe/ratio_<view>.csv`` and ``scalars/probe/action_gap_<view>.csv`` (the mean ``|mu(s) - mu(view(s))|``
-of the policy's actions on the probe's states). A run that has not reached a frame shows ``-`` there. Runs with a final
-evaluation (``<run>/final/episodes.csv``, ``recipes/eval_cvdmc.py --out <run>/final``) get a second table: per mode,
-the episodes, the clips they showed, mean ± std over episodes and a 95 % bootstrap interval of the mean. Runs that
-logged the consistency term's Q gaps (``scalars/train/q_gap*.csv``, ``PAQCLoss``) get a third: the means of what they
-logged since the previous frame shown, beside the clean Q, so that PAQC's gap splits into the part the
-augmentation moves (``q_gap_view``) and the buffer action's part (``q_gap_action``).
+Reads each run's csv logs (a run dir, or one kept by ``recipes/keep_runs.py``):
+``scalars/eval/return_<mode>.csv``, ``scalars/probe/ratio_<view>.csv`` and ``scalars/probe/action_gap_<view>.csv``
+(the mean ``|mu(s) - mu(view(s))|`` of the policy's actions on the probe's states). A run that has not reached a
+frame shows ``-`` there. Runs with a final evaluation (``<run>/final/episodes.csv``, ``recipes/eval_cvdmc.py --out
+<run>/final``) get a second table: per mode, the episodes, the clips they showed, mean ± std over episodes and a
+95 % bootstrap interval of the mean. Runs that logged the consistency term's Q gaps (``scalars/train/q_gap*.csv``,
+``PAQCLoss``) get a third: the means of what they logged since the previous frame shown, beside the clean Q, so
+that PAQC's gap splits into the part the augmentation moves (``q_gap_view``) and the buffer action's part
+(``q_gap_action``).
 
 Usage:
     python recipes/probe_curves.py results/diagnostic/*/pqda-s0 --frames 16000,40000,70000,100000 \
@@ -42,7 +43,8 @@ def table(runs: list[Path], frames: list[int]) -> list[str]:
             cells = [log.get(c, {}).get(f) for c in columns]
             if all(v is None for v in cells):
                 continue
-            shown = ["-" if v is None else f"{v:.2f}" if c.startswith("probe/") else f"{v:.0f}" for c, v in zip(columns, cells)]
+            shown = ["-" if v is None else f"{v:.2f}" if c.startswith("probe/") else f"{v:.0f}"
+                     for c, v in zip(columns, cells)]
             lines.append(f"| {run.parent.name}/{run.name} | {f} | " + " | ".join(shown) + " |")
     return lines
 

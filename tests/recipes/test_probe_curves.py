@@ -26,7 +26,9 @@ def test_rows_per_run_and_frame_with_missing_values_dashed(tmp_path):
     assert lines[0].startswith("`python recipes/probe_curves.py ") and lines[1] == ""
     assert lines[2] == "| run | frames | return_train | ratio_moving | action_gap_moving |"
     assert "| per_frame/pqda-s0 | 4000 | 100 | 0.81 | 0.33 |" in lines
-    assert "| per_frame/pqda-s0 | 8000 | 151 | 0.50 | - |" in lines and "| static/pqda-s0 | 4000 | 90 | - | - |" in lines and not any("| 12000 |" in line for line in lines)
+    assert "| per_frame/pqda-s0 | 8000 | 151 | 0.50 | - |" in lines
+    assert "| static/pqda-s0 | 4000 | 90 | - | - |" in lines
+    assert not any("| 12000 |" in line for line in lines)
     assert (tmp_path / "probe.md").read_text().splitlines() == lines
 
 
