@@ -8,7 +8,9 @@ A video level's mean is a mean over the clips its episodes showed. This reads ``
   whole set's;
 - per pair of presets, the paired difference on the whole set: each episode of one preset against the same seed's
   episode of the other (same test env seed, same episode: the same initial state and the same clip), averaged
-  per clip, with a 95 % bootstrap interval over clips (clips resampled, their seeds kept together).
+  per clip, with a 95 % bootstrap interval over clips (clips resampled, their seeds kept together), and each
+  training seed's mean difference beside it (the interval does not resample seeds: the column says whether they
+  agree).
 
 The clip of an episode is the ``clip`` column (written since it exists); files written before it take
 ``--clips-from-seed N``: the walk of an N-clip folder, clip ``(env_seed + episode) % N``
@@ -103,24 +105,28 @@ def subset_table(rows: list[dict], subsets: list[tuple[int, int]]) -> list[str]:
 
 
 def paired_table(rows: list[dict], reps: int) -> list[str]:
-    """``a - b | clips | mean difference | 95 % interval over clips | clips where a > b``."""
+    """``a - b | clips | mean difference | 95 % interval over clips | clips where a > b | each seed's mean
+    difference``: the interval resamples clips only, so the last column shows whether the seeds agree."""
     returns = {(r["preset"], r["train_seed"], r["env_seed"], int(r["episode"])): (r["clip"], float(r["return"]))
                for r in rows}
-    lines = ["| a - b | clips | pairs | mean of per-clip differences | 95 % interval (clips resampled) | clips a > b |",
-             "|---|---:|---:|---:|---|---:|"]
+    head = ("| a - b | clips | pairs | mean of per-clip differences | 95 % interval (clips resampled) | clips a > b "
+            "| per training seed |")
+    lines = [head, "|---|---:|---:|---:|---|---:|---|"]
     for a, b in itertools.combinations(sorted({r["preset"] for r in rows}), 2):
-        per_clip = defaultdict(list)
+        per_clip, per_seed = defaultdict(list), defaultdict(list)
         for (p, seed, env_seed, episode), (clip, value) in returns.items():
             other = returns.get((b, seed, env_seed, episode)) if p == a else None
             if other is not None:
                 per_clip[clip].append(value - other[1])
+                per_seed[int(seed)].append(value - other[1])
         if not per_clip:
             continue
         diffs = np.array([np.mean(v) for _, v in sorted(per_clip.items())])
         low, high = stratified_bootstrap_ci(diffs, np.mean, reps=reps)
         pairs = sum(len(v) for v in per_clip.values())
+        seeds = ", ".join(f"s{seed} {np.mean(v):+.0f}" for seed, v in sorted(per_seed.items()))
         lines.append(f"| {a} - {b} | {diffs.size} | {pairs} | {diffs.mean():+.0f} | [{low:+.0f}, {high:+.0f}] | "
-                     f"{int((diffs > 0).sum())} of {diffs.size} |")
+                     f"{int((diffs > 0).sum())} of {diffs.size} | {seeds} |")
     return lines
 
 

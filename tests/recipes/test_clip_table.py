@@ -34,7 +34,7 @@ def test_subsets_and_pairs(tmp_path):
     assert "video_hard: 16 episodes over clips 0-3 (4 distinct)." in lines[2]
     assert "| a | 100 ± 0 (2 seeds) | 300 ± 0 (2 seeds) | 200 ± 0 (2 seeds) |" in lines
     assert "| b | 90 ± 0 (2 seeds) | 290 ± 0 (2 seeds) | 190 ± 0 (2 seeds) |" in lines
-    assert "| a - b | 4 | 8 | +10 | [+10, +10] | 4 of 4 |" in lines
+    assert "| a - b | 4 | 8 | +10 | [+10, +10] | 4 of 4 | s0 +10, s1 +10 |" in lines
     assert (tmp_path / "clips.md").read_text().splitlines() == lines
 
 
@@ -52,6 +52,21 @@ def test_labels_name_each_files_rows_and_seed_keeps_one(tmp_path):
     one, two = _episodes(tmp_path / "one.csv", True), _episodes(tmp_path / "two.csv", True)
     lines = MAIN([str(one), str(two), "--labels", "x,y", "--seed", "1", "--subsets", "0-3", "--reps", "50"])
     assert "video_hard: 16 episodes over clips 0-3 (4 distinct)." in lines[2]  # 2 files x 2 presets x 4, seed 1
-    assert "| x/a | 200 (1 seed) |" in lines and "| x/a - y/a | 4 | 4 | +0 | [+0, +0] | 0 of 4 |" in lines
+    assert "| x/a | 200 (1 seed) |" in lines and "| x/a - y/a | 4 | 4 | +0 | [+0, +0] | 0 of 4 | s1 +0 |" in lines
     with pytest.raises(ValueError, match="names 1 files"):
         MAIN([str(one), str(two), "--labels", "x"])
+
+
+def test_each_seeds_difference_is_shown_beside_the_pooled_one(tmp_path):
+    path = _episodes(tmp_path / "e.csv", True)
+    with path.open() as f:
+        rows = list(csv.DictReader(f))
+    for r in rows:  # b: 10 below a on seed 0, 30 above it on seed 1
+        if r["preset"] == "b" and r["train_seed"] == "1":
+            r["return"] = float(r["return"]) + 40
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    lines = MAIN([str(path), "--subsets", "0-3", "--reps", "50"])
+    assert "| a - b | 4 | 8 | -10 | [-10, -10] | 0 of 4 | s0 +10, s1 -30 |" in lines
