@@ -52,6 +52,8 @@ try "python recipes/export_policy.py runs/pqda-cartpole-swingup-s0 --out runs/po
   "$PY recipes/export_policy.py $R/runs/pqda-cartpole-swingup-s0 --out $R/policies --name pqda-s0.pt"
 try "python -m bench.invariance_probe results/policies/cartpole-swingup/*.pt --out runs/probe" \
   "$PY -m bench.invariance_probe results/policies/cartpole-swingup/pqda-s0.pt --steps 8 --out $R/probe"
+try "python -m bench.invariance_probe results/policies/cartpole-swingup/*.pt --looks video_hard --rollouts 10 --out runs/probe" \
+  "$PY -m bench.invariance_probe results/policies/cartpole-swingup/pqda-s0.pt --looks video_hard --rollouts 2 --steps 8 --out $R/probe"
 try "make aggregate" "make aggregate SWEEP=readme/sweep AGG_OUT=$R/aggregate"
 mkdir -p "$R/example"
 awk '/^```python/{f=1;next}/^```/{f=0}f' README.md > "$R/example/example.py"
