@@ -18,6 +18,8 @@ its own initial state) and reports each value's mean ± std over them; the JSON 
 from __future__ import annotations
 
 import argparse
+import itertools
+import json
 import os
 import sys
 import time
@@ -29,6 +31,7 @@ import torch
 from bench._timing import add_output, bench_command, output_stem, write_results
 from torchrl_pqda.data.dmcgb import find_root
 from torchrl_pqda.evaluation import mode_env_factory
+from torchrl_pqda.evaluation.aggregate import stratified_bootstrap_ci
 from torchrl_pqda.evaluation.probe import make_probe
 from torchrl_pqda.evaluation.sources import EvalSources
 from torchrl_pqda.runner.checkpoint import load_policy
@@ -44,10 +47,18 @@ def main(argv: list[str] | None = None) -> int:
     add_output(parser, "results/probe", "probe")
     parser.add_argument("--rollouts", type=int, default=1, help="rollouts per policy, on consecutive env seeds")
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--tables-from", default=None,
+                        help="an earlier run's JSON: write its tables again (no probing; the policies are not read)")
     args = parser.parse_args(argv)
     if args.rollouts < 1:
         parser.error(f"--rollouts must be >= 1, got {args.rollouts}")
     torch.set_num_threads(args.threads)
+    if args.tables_from:
+        saved = json.loads(Path(args.tables_from).read_text())
+        lines = tables(saved["rows"], saved["looks"], saved["steps"], saved["rollouts"], saved["root"])
+        lines += ["", f"    {bench_command(argv)}"]
+        write_results(output_stem(args), saved, lines)
+        return 0
     root = args.dmcgb_root or find_root()
     shown = root if root is None or not Path(root).is_absolute() else os.path.relpath(root, Path(__file__).parents[1])
     sources = EvalSources.from_paths(root)
@@ -66,18 +77,58 @@ def main(argv: list[str] | None = None) -> int:
         rows.append({"policy": path, "preset": preset_of(cfg), "seed": cfg["seed"], "env_seeds": env_seeds,
                      **over_rollouts(rollouts), "rollouts": rollouts, "seconds": round(time.perf_counter() - t0, 1)})
         print(f"{path}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
-    views = [k.removeprefix("ratio_") for k in rows[0] if k.startswith("ratio_") and not k.endswith("_std")]
-    header = "| policy | " + " | ".join(views) + " |"
-    spread = f", mean ± std over {args.rollouts} rollouts (env seeds seed + 42 onwards)" if args.rollouts > 1 else ""
-    lines = [f"Invariance probe, {args.steps} agent steps, data root {shown}: feature ratio (action gap){spread}", "",
-             header, "|---|" + "---|" * len(views)]
-    for r in rows:
-        cells = [cell(r, v, args.rollouts > 1) if f"ratio_{v}" in r else "-" for v in views]
-        lines.append(f"| {r['preset']}-s{r['seed']} | " + " | ".join(cells) + " |")
-    lines += ["", f"    {bench_command(argv)}"]
+    lines = tables(rows, looks, args.steps, args.rollouts, str(shown)) + ["", f"    {bench_command(argv)}"]
     write_results(output_stem(args), {"root": str(shown), "looks": looks, "steps": args.steps,
                                       "rollouts": args.rollouts, "rows": rows}, lines)
     return 0
+
+
+def tables(rows: list[dict], looks: list[str], steps: int, rollouts: int, root: str) -> list[str]:
+    """Each policy's ratios and action gaps, then every two presets paired on their shared rollouts."""
+    views = [k.removeprefix("ratio_") for k in rows[0] if k.startswith("ratio_") and not k.endswith("_std")]
+    spread = f", mean ± std over {rollouts} rollouts (env seeds seed + 42 onwards)" if rollouts > 1 else ""
+    lines = [f"Invariance probe, {steps} agent steps, data root {root}: feature ratio (action gap){spread}", "",
+             "| policy | " + " | ".join(views) + " |", "|---|" + "---|" * len(views)]
+    for r in rows:
+        cells = [cell(r, v, rollouts > 1) if f"ratio_{v}" in r else "-" for v in views]
+        lines.append(f"| {r['preset']}-s{r['seed']} | " + " | ".join(cells) + " |")
+    paired = paired_lines(rows, looks)
+    if paired:
+        said = ("Paired on the test looks: each rollout of one preset against the same seed's rollout of the other "
+                "on the same env seed (the same initial state and clip; the states then follow each policy); 95 % "
+                "bootstrap interval over the pooled (seed, rollout) pairs:")
+        lines += ["", said, "", *paired]
+    return lines
+
+
+def paired_lines(rows: list[dict], looks: list[str], reps: int = 10_000) -> list[str]:
+    """``a - b | value | pairs | mean difference | 95 % interval | pairs a < b | per seed`` for every two presets
+    with rollouts on the same env seeds (none without such pairs).
+
+    Examples:
+        >>> rows = [{"preset": p, "seed": 0, "env_seeds": [42, 43],
+        ...          "rollouts": [{"ratio_v": x, "action_gap_v": x} for x in xs]}
+        ...         for p, xs in (("a", (0.5, 0.7)), ("b", (0.6, 0.6)))]
+        >>> paired_lines(rows, ["v"])[2]
+        '| a - b | ratio_v | 2 | +0.00 | [-0.10, +0.10] | 1 of 2 | s0 +0.00 |'
+    """
+    by = {(r["preset"], r["seed"]): r for r in rows}
+    lines = []
+    for a, b in itertools.combinations(sorted({r["preset"] for r in rows}), 2):
+        seeds = sorted(s for p, s in by if p == a and (b, s) in by and by[a, s]["env_seeds"] == by[b, s]["env_seeds"])
+        for key in (f"{kind}_{look}" for look in looks for kind in ("ratio", "action_gap")):
+            diffs = {s: [x[key] - y[key] for x, y in zip(by[a, s]["rollouts"], by[b, s]["rollouts"])] for s in seeds
+                     if key in by[a, s]["rollouts"][0]}
+            flat = np.array([d for s in diffs for d in diffs[s]])
+            if flat.size == 0:
+                continue
+            low, high = stratified_bootstrap_ci(flat, np.mean, reps=reps)
+            per_seed = ", ".join(f"s{s} {np.mean(v):+.2f}" for s, v in diffs.items())
+            lines.append(f"| {a} - {b} | {key} | {flat.size} | {flat.mean():+.2f} | [{low:+.2f}, {high:+.2f}] | "
+                         f"{int((flat < 0).sum())} of {flat.size} | {per_seed} |")
+    head = ["| a - b | value | pairs | mean difference | 95 % interval | pairs a < b (a more invariant) | per seed |",
+            "|---|---|---:|---:|---|---:|---|"]
+    return head + lines if lines else []
 
 
 def over_rollouts(rollouts: list[dict[str, float]]) -> dict[str, float]:
