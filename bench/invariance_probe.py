@@ -41,6 +41,8 @@ from torchrl_pqda.runner.config import preset_of
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("policies", nargs="+", help="exported policies or checkpoints")
+    parser.add_argument("--labels", default=None,
+                        help="comma-separated names, one per policy, in place of their presets (variants of one preset)")
     parser.add_argument("--looks", default="video_hard,video_easy,color_hard", help="test looks, comma-separated")
     parser.add_argument("--steps", type=int, default=100, help="agent steps of the probe's rollout")
     parser.add_argument("--dmcgb-root", default=None, help="DMC-GB data root (default: the checkout's, if any)")
@@ -52,6 +54,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.rollouts < 1:
         parser.error(f"--rollouts must be >= 1, got {args.rollouts}")
+    labels = args.labels.split(",") if args.labels else None
+    if labels is not None and len(labels) != len(args.policies):
+        parser.error(f"--labels names {len(labels)} policies, got {len(args.policies)}")
     torch.set_num_threads(args.threads)
     if args.tables_from:
         saved = json.loads(Path(args.tables_from).read_text())
@@ -63,10 +68,14 @@ def main(argv: list[str] | None = None) -> int:
     shown = root if root is None or not Path(root).is_absolute() else os.path.relpath(root, Path(__file__).parents[1])
     sources = EvalSources.from_paths(root)
     looks = [m for m in args.looks.split(",") if m]
+    loaded = [load_policy(path) for path in args.policies]
+    names = [(labels[i] if labels else preset_of(cfg), cfg["seed"]) for i, (_, cfg) in enumerate(loaded)]
+    twice = sorted({f"{p}-s{s}" for p, s in names if names.count((p, s)) > 1})
+    if twice:
+        parser.error(f"several policies are {', '.join(twice)} (preset and seed): name each with --labels")
     rows = []
-    for path in args.policies:
+    for path, (policy, cfg), (preset, _) in zip(args.policies, loaded, names):
         t0 = time.perf_counter()
-        policy, cfg = load_policy(path)
         env_seeds, rollouts = [], []
         for k in range(args.rollouts):
             offset = int(cfg["eval"]["seed_offset"]) + k
@@ -74,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
             probe = make_probe(run_cfg, sources, mode_env_factory(cfg["env"], sources=sources))
             env_seeds.append(probe.seed)
             rollouts.append(probe(policy))
-        rows.append({"policy": path, "preset": preset_of(cfg), "seed": cfg["seed"], "env_seeds": env_seeds,
+        rows.append({"policy": path, "preset": preset, "seed": cfg["seed"], "env_seeds": env_seeds,
                      **over_rollouts(rollouts), "rollouts": rollouts, "seconds": round(time.perf_counter() - t0, 1)})
         print(f"{path}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     lines = tables(rows, looks, args.steps, args.rollouts, str(shown)) + ["", f"    {bench_command(argv)}"]

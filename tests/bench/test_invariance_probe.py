@@ -1,5 +1,7 @@
 """bench/invariance_probe.py: several rollouts per policy read as mean ± std, every rollout kept."""
 
+from pathlib import Path
+
 import pytest
 
 from bench.invariance_probe import cell, main, over_rollouts, paired_lines
@@ -14,10 +16,13 @@ def test_rollouts_are_averaged_and_their_spread_kept():
     assert cell(row, "video_hard", spread=False) == "0.40 (0.20)"
 
 
-def test_rollouts_must_be_positive(capsys):
+def test_rollouts_and_labels_are_checked(capsys):
     with pytest.raises(SystemExit):
         main(["policy.pt", "--rollouts", "0"])
     assert "--rollouts must be >= 1, got 0" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["a.pt", "b.pt", "--labels", "x"])
+    assert "--labels names 1 policies, got 2" in capsys.readouterr().err
 
 
 def test_presets_are_paired_on_shared_env_seeds_only():
@@ -31,3 +36,10 @@ def test_presets_are_paired_on_shared_env_seeds_only():
     assert lines[2] == "| pqda - svea | ratio_video_hard | 2 | +0.20 | [+0.10, +0.30] | 0 of 2 | s0 +0.20 |"
     assert lines[3].startswith("| pqda - svea | action_gap_video_hard | 2 | +0.10 |")
     assert paired_lines(rows[:1], ["video_hard"]) == []  # one preset: nothing to pair
+
+
+def test_two_policies_of_one_preset_and_seed_need_labels(capsys):
+    policy = str(Path(__file__).resolve().parents[2] / "results" / "policies" / "cartpole-swingup" / "sac-s0.pt")
+    with pytest.raises(SystemExit):
+        main([policy, policy, "--looks", "", "--steps", "2"])
+    assert "several policies are sac-s0 (preset and seed): name each with --labels" in capsys.readouterr().err
