@@ -124,7 +124,9 @@ def paired_lines(rows: list[dict], looks: list[str], reps: int = 10_000) -> list
     by = {(r["preset"], r["seed"]): r for r in rows}
     lines = []
     for a, b in itertools.combinations(sorted({r["preset"] for r in rows}), 2):
-        seeds = sorted(s for p, s in by if p == a and (b, s) in by and by[a, s]["env_seeds"] == by[b, s]["env_seeds"])
+        both = sorted(s for p, s in by if p == a and (b, s) in by)
+        seeds = [s for s in both if by[a, s]["env_seeds"] == by[b, s]["env_seeds"]]
+        unpaired = "".join(f", s{s} not paired (other env seeds)" for s in both if s not in seeds)
         for key in (f"{kind}_{look}" for look in looks for kind in ("ratio", "action_gap")):
             diffs = {s: [x[key] - y[key] for x, y in zip(by[a, s]["rollouts"], by[b, s]["rollouts"])] for s in seeds
                      if key in by[a, s]["rollouts"][0]}
@@ -134,7 +136,7 @@ def paired_lines(rows: list[dict], looks: list[str], reps: int = 10_000) -> list
             low, high = stratified_bootstrap_ci(flat, np.mean, reps=reps)
             per_seed = ", ".join(f"s{s} {np.mean(v):+.2f}" for s, v in diffs.items())
             lines.append(f"| {a} - {b} | {key} | {flat.size} | {flat.mean():+.2f} | [{low:+.2f}, {high:+.2f}] | "
-                         f"{int((flat < 0).sum())} of {flat.size} | {per_seed} |")
+                         f"{int((flat < 0).sum())} of {flat.size} | {per_seed}{unpaired} |")
     head = ["| a - b | value | pairs | mean difference | 95 % interval | pairs a < b (a more invariant) | per seed |",
             "|---|---|---:|---:|---|---:|---|"]
     return head + lines if lines else []

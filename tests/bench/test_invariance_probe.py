@@ -33,7 +33,8 @@ def test_presets_are_paired_on_shared_env_seeds_only():
     rows = [row("pqda", 0, [42, 43], [0.6, 0.8]), row("svea", 0, [42, 43], [0.5, 0.5]),
             row("pqda", 1, [43, 44], [0.9, 0.9]), row("svea", 1, [99, 100], [0.1, 0.1])]  # seed 1: other clips
     lines = paired_lines(rows, ["video_hard"], reps=200)
-    assert lines[2] == "| pqda - svea | ratio_video_hard | 2 | +0.20 | [+0.10, +0.30] | 0 of 2 | s0 +0.20 |"
+    assert lines[2] == ("| pqda - svea | ratio_video_hard | 2 | +0.20 | [+0.10, +0.30] | 0 of 2 | s0 +0.20, "
+                        "s1 not paired (other env seeds) |")
     assert lines[3].startswith("| pqda - svea | action_gap_video_hard | 2 | +0.10 |")
     assert paired_lines(rows[:1], ["video_hard"]) == []  # one preset: nothing to pair
 
