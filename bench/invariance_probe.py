@@ -6,9 +6,11 @@ action gap, for the policy's own training augmentation, video_hard clips pasted 
 (one frame for the stack: ``still``; consecutive frames: ``moving``) and the test looks rendered from the same
 seed and actions. Writes ``<out>.md`` and ``<out>.json``.
 
-One rollout reads a video look on one clip. ``--rollouts K`` runs K rollouts on the env seeds seed + 42, ...,
-seed + 42 + K - 1 (a video look's clip is the env seed modulo its clip count, so K consecutive clips, each from
-its own initial state) and reports each value's mean ± std over them; the JSON keeps every rollout's values.
+One rollout reads a video look on one clip. ``--rollouts K`` runs K rollouts on the env seeds seed + o, ...,
+seed + o + K - 1, ``o`` the policy's ``eval.seed_offset`` (42 by default; a video look's clip is the env seed
+modulo its clip count, so K consecutive clips, each from its own initial state) and reports each value's mean ± std
+over them; the JSON keeps every rollout's values. ``--tables-from JSON`` writes an earlier run's tables again,
+without policies and without probing.
 
     python -m bench.invariance_probe results/policies/cartpole-swingup/*.pt --out results/probe --name study
     python -m bench.invariance_probe results/policies/cartpole-swingup/*.pt --looks video_hard --rollouts 10 \
@@ -40,7 +42,7 @@ from torchrl_pqda.runner.config import preset_of
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("policies", nargs="+", help="exported policies or checkpoints")
+    parser.add_argument("policies", nargs="*", help="exported policies or checkpoints")
     parser.add_argument("--labels", default=None,
                         help="comma-separated names, one per policy, in place of their presets (variants of one preset)")
     parser.add_argument("--looks", default="video_hard,video_easy,color_hard", help="test looks, comma-separated")
@@ -54,6 +56,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.rollouts < 1:
         parser.error(f"--rollouts must be >= 1, got {args.rollouts}")
+    if bool(args.policies) == bool(args.tables_from):
+        parser.error("give policies to probe or --tables-from JSON (an earlier run's), one of the two")
     labels = args.labels.split(",") if args.labels else None
     if labels is not None and len(labels) != len(args.policies):
         parser.error(f"--labels names {len(labels)} policies, got {len(args.policies)}")
@@ -61,8 +65,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.tables_from:
         saved = json.loads(Path(args.tables_from).read_text())
         lines = tables(saved["rows"], saved["looks"], saved["steps"], saved["rollouts"], saved["root"])
-        lines += ["", f"    {bench_command(argv)}"]
-        write_results(output_stem(args), saved, lines)
+        made = [f"    {saved['command']}"] if "command" in saved else []
+        lines += ["", *made, f"    {bench_command(argv)}"]
+        out = output_stem(args).with_suffix(".md")  # the JSON, and the versions that made it, stay as they are
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text("\n".join(lines) + "\n")
+        print("\n".join(lines) + f"\nwrote {out}")
         return 0
     root = args.dmcgb_root or find_root()
     shown = root if root is None or not Path(root).is_absolute() else os.path.relpath(root, Path(__file__).parents[1])
@@ -86,8 +94,9 @@ def main(argv: list[str] | None = None) -> int:
         rows.append({"policy": path, "preset": preset, "seed": cfg["seed"], "env_seeds": env_seeds,
                      **over_rollouts(rollouts), "rollouts": rollouts, "seconds": round(time.perf_counter() - t0, 1)})
         print(f"{path}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
-    lines = tables(rows, looks, args.steps, args.rollouts, str(shown)) + ["", f"    {bench_command(argv)}"]
-    write_results(output_stem(args), {"root": str(shown), "looks": looks, "steps": args.steps,
+    command = bench_command(argv)
+    lines = tables(rows, looks, args.steps, args.rollouts, str(shown)) + ["", f"    {command}"]
+    write_results(output_stem(args), {"command": command, "root": str(shown), "looks": looks, "steps": args.steps,
                                       "rollouts": args.rollouts, "rows": rows}, lines)
     return 0
 
@@ -95,7 +104,11 @@ def main(argv: list[str] | None = None) -> int:
 def tables(rows: list[dict], looks: list[str], steps: int, rollouts: int, root: str) -> list[str]:
     """Each policy's ratios and action gaps, then every two presets paired on their shared rollouts."""
     views = [k.removeprefix("ratio_") for k in rows[0] if k.startswith("ratio_") and not k.endswith("_std")]
-    spread = f", mean ± std over {rollouts} rollouts (env seeds seed + 42 onwards)" if rollouts > 1 else ""
+    spread = ""
+    if rollouts > 1:
+        offsets = sorted({r["env_seeds"][0] - r["seed"] for r in rows})
+        start = f"seed + {offsets[0]}" if len(offsets) == 1 else "the JSON's env_seeds"
+        spread = f", mean ± std over {rollouts} rollouts (env seeds {start} onwards)"
     lines = [f"Invariance probe, {steps} agent steps, data root {root}: feature ratio (action gap){spread}", "",
              "| policy | " + " | ".join(views) + " |", "|---|" + "---|" * len(views)]
     for r in rows:

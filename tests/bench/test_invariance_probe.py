@@ -1,5 +1,6 @@
 """bench/invariance_probe.py: several rollouts per policy read as mean ± std, every rollout kept."""
 
+import json
 from pathlib import Path
 
 import pytest
@@ -44,3 +45,25 @@ def test_two_policies_of_one_preset_and_seed_need_labels(capsys):
     with pytest.raises(SystemExit):
         main([policy, policy, "--looks", "", "--steps", "2"])
     assert "several policies are sac-s0 (preset and seed): name each with --labels" in capsys.readouterr().err
+
+
+def test_tables_from_an_earlier_json_need_no_policies_and_keep_its_figures(tmp_path, capsys):
+    saved = {"command": "python -m bench.invariance_probe a.pt --rollouts 2", "root": "data", "looks": ["video_hard"],
+             "steps": 5, "rollouts": 2, "versions": {"torch": "old"},
+             "rows": [{"preset": "pqda", "seed": 1, "env_seeds": [8, 9], "ratio_video_hard": 0.5,
+                       "ratio_video_hard_std": 0.1, "action_gap_video_hard": 0.2,
+                       "rollouts": [{"ratio_video_hard": 0.4, "action_gap_video_hard": 0.2}] * 2}]}
+    source = tmp_path / "earlier.json"
+    source.write_text(json.dumps(saved))
+    main(["--tables-from", str(source), "--out", str(tmp_path), "--name", "again"])
+    text = (tmp_path / "again.md").read_text()
+    assert "mean ± std over 2 rollouts (env seeds seed + 7 onwards)" in text  # the offset read from the rows
+    assert "| pqda-s1 | 0.50 ± 0.10 (0.20) |" in text
+    assert "    python -m bench.invariance_probe a.pt --rollouts 2\n" in text  # the command that probed
+    assert not (tmp_path / "again.json").exists()
+    with pytest.raises(SystemExit):
+        main(["a.pt", "--tables-from", str(source)])
+    assert "give policies to probe or --tables-from JSON (an earlier run's), one of the two" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main([])
+    assert "one of the two" in capsys.readouterr().err
