@@ -4,7 +4,7 @@ device: auto
 precision: auto
 threads: 1
 run_dir: runs/diag/svea_static/svea-s2
-resume: false
+resume: true
 env:
   task: cartpole-swingup
   action_repeat: 8
