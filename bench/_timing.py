@@ -74,6 +74,14 @@ def write_results(out: str | Path, result: dict, lines: list[str]) -> None:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(json.dumps({**result, "versions": versions()}, indent=2))
-    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_table(out, lines)
     print(f"wrote {out.with_suffix('.md')} and {out.with_suffix('.json')}")
+
+
+def write_table(out: str | Path, lines: list[str]) -> None:
+    """Write ``<out>.md`` (the table ``lines``) and print the table: :func:`write_results` without the JSON, for
+    tables rewritten from a saved one."""
+    md = Path(out).with_suffix(".md")
+    md.parent.mkdir(parents=True, exist_ok=True)
+    md.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))

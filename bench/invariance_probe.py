@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from bench._timing import add_output, bench_command, output_stem, write_results
+from bench._timing import add_output, bench_command, output_stem, write_results, write_table
 from torchrl_pqda.data.dmcgb import find_root
 from torchrl_pqda.evaluation import mode_env_factory
 from torchrl_pqda.evaluation.aggregate import stratified_bootstrap_ci
@@ -67,10 +67,8 @@ def main(argv: list[str] | None = None) -> int:
         lines = tables(saved["rows"], saved["looks"], saved["steps"], saved["rollouts"], saved["root"])
         made = [f"    {saved['command']}"] if "command" in saved else []
         lines += ["", *made, f"    {bench_command(argv)}"]
-        out = output_stem(args).with_suffix(".md")  # the JSON, and the versions that made it, stay as they are
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text("\n".join(lines) + "\n")
-        print("\n".join(lines) + f"\nwrote {out}")
+        write_table(output_stem(args), lines)  # the JSON, and the versions that made it, stay as they are
+        print(f"wrote {output_stem(args).with_suffix('.md')}")
         return 0
     root = args.dmcgb_root or find_root()
     shown = root if root is None or not Path(root).is_absolute() else os.path.relpath(root, Path(__file__).parents[1])
