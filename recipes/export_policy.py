@@ -9,6 +9,7 @@ files as they take checkpoints.
 Usage:
     python recipes/export_policy.py runs/study/pqda-s0 --out runs/policies --name pqda-s0.pt
     python recipes/export_policy.py runs/study/*-s*/ --out results/policies   # one file per run
+    python recipes/export_policy.py runs/diag/per_frame/pqda-s1 --preset pqda_paper  # pqda_paper-s1.pt
 """
 
 from __future__ import annotations
@@ -33,6 +34,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
                    help="skip runs whose checkpoint has fewer frames than their budget (collect.frames)")
     p.add_argument("--skip-current", action="store_true", help="skip a policy file newer than its checkpoint")
     p.add_argument("--force", action="store_true", help="replace an existing policy file (refused otherwise)")
+    p.add_argument("--preset", default=None,
+                   help="label the policies with this preset, refused unless it trains the same runs (a pqda run "
+                        "with augment.motion=per_frame as pqda_paper); the manifest's trained_as keeps the run's")
     p.add_argument("--commit", default=None,
                    help="the commit that trained the run(s) (default: the checkpoint's, else the run dir's git HEAD)")
     args = p.parse_args(argv)
@@ -44,7 +48,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
         ckpt_path = source / CHECKPOINT if source.is_dir() else source
         ckpt = read_checkpoint(ckpt_path)
         cfg, frames = ckpt["cfg"], ckpt.get("counters", {}).get("frames")
-        out = Path(args.out) / (args.name or Path(cfg["env"]["task"]) / f"{preset_of(cfg)}-s{cfg['seed']}.pt")
+        label = args.preset or preset_of(cfg)
+        out = Path(args.out) / (args.name or Path(cfg["env"]["task"]) / f"{label}-s{cfg['seed']}.pt")
         if args.finished_only and (frames is None or frames < cfg["collect"]["frames"]):
             print(f"{ckpt_path}: {frames} of {cfg['collect']['frames']} frames, not finished: skipped")
             continue
@@ -55,7 +60,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
             p.error(f"{out} exists (from {ckpt_path}): pass --force to replace it and its manifest entry, or another "
                     "--out / --name")
         manifest = export_policy(ckpt_path, out, dtype=args.dtype, max_bytes=int(args.max_mb * 2**20),
-                                 commit=args.commit) | {"command": command}
+                                 commit=args.commit, preset=args.preset) | {"command": command}
         update_manifest(out.parent / "manifest.json", manifest)
         returns = manifest["final_train_return"]["eval_train"]
         print(f"{ckpt_path} -> {out}: {manifest['bytes'] / 2**20:.2f} MB, {manifest['frames']} frames, "

@@ -149,3 +149,25 @@ def test_cli_never_replaces_a_policy_file_without_force(tmp_path, capsys):
         export([str(tmp_path / "run0"), *where])
     assert "exists" in capsys.readouterr().err and out.read_bytes() == before
     assert export([str(tmp_path / "run0"), *where, "--force"])[0]["seed"] == 0
+
+
+def test_cli_labels_a_run_with_the_preset_that_trains_it_and_refuses_another(tmp_path, capsys):
+    """The diagnostic study's per_frame runs (pqda with augment.motion=per_frame) are published as pqda_paper."""
+    from omegaconf import OmegaConf
+
+    from torchrl_pqda.runner.config import compose
+    from torchrl_pqda.runner.config_checks import ConfigError
+
+    export = runpy.run_path(str(ROOT / "recipes" / "export_policy.py"))["main"]
+    agent = PixelSAC(spec_from_bounds([-1.0], [1.0]), in_channels=9, image_size=84,  # the composed env's frames
+                     config=SACConfig(encoder_layers=1, num_filters=4, feature_dim=8, hidden_dim=16))
+    cfg = OmegaConf.to_container(compose("algo=pqda", "augment.motion=per_frame", "seed=1"), resolve=True)
+    (tmp_path / "run").mkdir()
+    save_agent_checkpoint(tmp_path / "run" / "checkpoint.pt", agent, cfg)
+    [manifest] = export([str(tmp_path / "run"), "--out", str(tmp_path / "p"), "--preset", "pqda_paper"])
+    out = tmp_path / "p" / "cartpole-swingup" / "pqda_paper-s1.pt"
+    assert (manifest["file"], manifest["preset"], manifest["trained_as"]) == (out.name, "pqda_paper", "pqda")
+    assert load_policy(out)[1]["preset"] == "pqda_paper"
+    with pytest.raises(ConfigError, match="is not a drq run"):
+        export([str(tmp_path / "run"), "--out", str(tmp_path / "p"), "--preset", "drq"])
+    assert not (tmp_path / "p" / "cartpole-swingup" / "drq-s1.pt").exists()

@@ -32,6 +32,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl_pqda.runner.checkpoint import CHECKPOINT, POLICY_FORMAT, load_agent, load_policy, read_checkpoint
 from torchrl_pqda.runner.code_version import code_version
 from torchrl_pqda.runner.config import preset_of
+from torchrl_pqda.runner.config_checks import as_preset
 from torchrl_pqda.runner.run_dir import temporary_name
 
 __all__ = ["MAX_BYTES", "export_policy", "policy_manifest", "read_weights", "update_manifest"]
@@ -121,7 +122,7 @@ def policy_manifest(ckpt: dict, source: Path, *, commit: str | None = None, last
 
 
 def export_policy(source: str | os.PathLike, out: str | os.PathLike, *, dtype: str = "bf16",
-                  max_bytes: int = MAX_BYTES, commit: str | None = None) -> dict:
+                  max_bytes: int = MAX_BYTES, commit: str | None = None, preset: str | None = None) -> dict:
     """Write the policy of a checkpoint (or of a run dir's ``checkpoint.pt``) to ``out``; returns its manifest.
 
     Args:
@@ -130,10 +131,13 @@ def export_policy(source: str | os.PathLike, out: str | os.PathLike, *, dtype: s
         dtype: ``"bf16"`` (default) or ``"fp32"``: how the weights are stored.
         max_bytes: the largest file allowed.
         commit: the commit that trained the run (see :func:`policy_manifest`).
+        preset: label the policy with this preset instead of the run's, when it trains the same run
+            (:func:`~torchrl_pqda.runner.config_checks.as_preset`; the manifest's ``trained_as`` keeps the run's).
 
     Raises:
         ValueError: the file would exceed ``max_bytes``, ``dtype`` is unknown, the source is an exported policy,
             or the rebuilt policy does not reproduce the checkpoint's actions.
+        ConfigError: ``preset`` would train another run than the checkpoint's.
 
     Examples:
         >>> import tempfile
@@ -155,11 +159,16 @@ def export_policy(source: str | os.PathLike, out: str | os.PathLike, *, dtype: s
     if source.is_dir():
         source = source / CHECKPOINT
     ckpt = read_checkpoint(source)
+    trained_as = preset_of(ckpt["cfg"])
+    if preset is not None and preset != trained_as:
+        ckpt = {**ckpt, "cfg": as_preset(ckpt["cfg"], preset, source=source)}
     agent, _, _ = load_agent(source)  # refuses an exported policy: it names the file
     shape = (ckpt["in_channels"], ckpt["image_size"])
     weights, dropped = read_weights(agent.policy, *shape)
     stored = {k: v.detach().to(DTYPES[dtype]) if v.is_floating_point() else v.detach() for k, v in weights.items()}
     manifest = policy_manifest(ckpt, source, commit=commit)
+    if preset_of(ckpt["cfg"]) != trained_as:
+        manifest["trained_as"] = trained_as
     manifest |= {"file": out.name, "dtype": dtype, "weights": sum(v.numel() for v in stored.values()),
                  "dropped": dropped}
     payload = {k: ckpt[k] for k in ("cfg", "sac_config", "action_low", "action_high", "in_channels", "image_size")}

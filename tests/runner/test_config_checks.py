@@ -6,10 +6,11 @@ from pathlib import Path
 
 import pytest
 import torch
+from omegaconf import OmegaConf
 from tensordict import TensorDict
 
 from torchrl_pqda.runner.config import compose
-from torchrl_pqda.runner.config_checks import ConfigError, check_resume, preflight, validate_config
+from torchrl_pqda.runner.config_checks import ConfigError, as_preset, check_resume, preflight, validate_config
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -36,6 +37,24 @@ def test_resume_allows_the_budget_length_logging_and_eval_and_logs_them(caplog):
         "collect.frames", "eval.episodes", "logger.log_every", "buffer.prefetch",
         "checkpoint.every_frames", "precision", "agent.channels_last", "threads"}
     assert "collect.frames: 96 -> 160" in caplog.text
+
+
+def test_a_run_takes_another_presets_label_only_when_that_preset_trains_it():
+    """pqda with augment.motion=per_frame is pqda_paper's run (the diagnostic study's per_frame runs are published
+    as pqda_paper); plain pqda and drq are not; the length and the evaluation may differ."""
+    def run(*overrides):
+        return OmegaConf.to_container(compose(*overrides, "seed=2", "collect.frames=96", "eval.looks=[video_hard]"),
+                                      resolve=True)
+
+    labelled = as_preset(run("algo=pqda", "augment.motion=per_frame"), "pqda_paper")
+    assert labelled["preset"] == "pqda_paper" and labelled["augment"]["motion"] == "per_frame"
+    with pytest.raises(ConfigError, match=r"^run/checkpoint.pt is not a pqda_paper run: it was trained with "
+                                          r"augment.kinds.fbda.motion=None where pqda_paper has 'per_frame'"):
+        as_preset(run("algo=pqda"), "pqda_paper", source="run/checkpoint.pt")
+    with pytest.raises(ConfigError, match=r"agent.consistency='none' where pqda has 'paqc'"):
+        as_preset(run("algo=drq"), "pqda")
+    with pytest.raises(ConfigError, match=r"agent.hidden_dim=256 where pqda_paper has 1024"):
+        as_preset(run("algo=pqda_paper", "agent.hidden_dim=256"), "pqda_paper")
 
 
 @pytest.mark.parametrize("override,message", [

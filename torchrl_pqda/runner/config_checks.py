@@ -9,7 +9,9 @@
   env builds (its colour and video sources load), and the sampling-time transforms run on a batch shaped like
   the env's (``augment.background`` loads).
 - :func:`check_resume`: ``resume=true`` compares the stored config with the new one; a change of what defines
-  the run raises naming each field, a change of :data:`SAFE_ON_RESUME` is logged.
+  the run raises naming each field, a change of :data:`SAFE_ON_RESUME` is logged (:func:`compare_runs` tells
+  the two kinds apart).
+- :func:`as_preset`: a run labelled with another preset that trains the same run (an export's ``--preset``).
 """
 
 from __future__ import annotations
@@ -27,7 +29,8 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl_pqda.runner.config import checked_fields, resume_safe_fields
 from torchrl_pqda.runner.run_dir import LOCK
 
-__all__ = ["SAFE_ON_RESUME", "ConfigError", "check_resume", "check_run_dir", "preflight", "validate_config"]
+__all__ = ["SAFE_ON_RESUME", "ConfigError", "as_preset", "check_resume", "check_run_dir", "compare_runs", "preflight",
+           "validate_config"]
 
 log = logging.getLogger(__name__)
 
@@ -256,26 +259,62 @@ def check_resume(stored: Mapping, new: Any, *, source: str | os.PathLike = "the 
         ...
         torchrl_pqda.runner.config_checks.ConfigError: resume=true refuses a different run: the checkpoint was ...
     """
+    refused, allowed = compare_runs(stored, new)
+    if refused:
+        diffs = ", ".join(f"{k}={old!r}, now {k}={now!r}" for k, old, now in refused)
+        raise ConfigError(
+            f"resume=true refuses a different run: {source} was trained with {diffs}. These fields define the run; "
+            "resume with the stored values or start a new run in another run_dir. Fields that may change on "
+            f"resume: {', '.join(p.rstrip('.') + ('.*' if p.endswith('.') else '') for p in SAFE_ON_RESUME)}."
+        )
+    for line in allowed:
+        log.warning("resume: changed since %s (allowed): %s", source, line)
+    return allowed
+
+
+def compare_runs(stored: Mapping, new: Any) -> tuple[list[tuple[str, Any, Any]], list[str]]:
+    """Where two configs of a run differ: the fields that define the run, as ``(field, stored, new)``, and the
+    differences of :data:`SAFE_ON_RESUME`, one ``"field: old -> new"`` line each (see :func:`check_resume`).
+
+    Examples:
+        >>> compare_runs({"seed": 0, "threads": 1}, {"seed": 1, "threads": 2})
+        ([('seed', 0, 1)], ['threads: 1 -> 2'])
+    """
     old, now = _from_before_the_schema(_flatten(_plain(stored, resolve=True))), _flatten(_plain(new, resolve=True))
     unused = _unused_nodes(old) & _unused_nodes(now)  # another preset's mask, augmentation or method node
     old = {k: v for k, v in old.items() if not k.startswith(tuple(unused))}
     now = {k: v for k, v in now.items() if not k.startswith(tuple(unused))}
     safe = [k for k in sorted(set(old) | set(now)) if k.startswith(SAFE_ON_RESUME) or k in SAFE_ON_RESUME]
     changed = sorted(k for k in set(old) & set(now) if not _same(old[k], now[k]) and k != "resume")
-    refused = [k for k in changed if k not in safe]
-    if refused:
-        diffs = ", ".join(f"{k}={old[k]!r}, now {k}={now[k]!r}" for k in refused)
-        raise ConfigError(
-            f"resume=true refuses a different run: {source} was trained with {diffs}. These fields define the run; "
-            "resume with the stored values or start a new run in another run_dir. Fields that may change on "
-            f"resume: {', '.join(p.rstrip('.') + ('.*' if p.endswith('.') else '') for p in SAFE_ON_RESUME)}."
-        )
-    allowed = [f"{k}: {old[k]!r} -> {now[k]!r}" for k in changed]
+    refused = [(k, old[k], now[k]) for k in changed if k not in safe]
+    allowed = [f"{k}: {old[k]!r} -> {now[k]!r}" for k in changed if k in safe]
     allowed += [f"{k}: not in the stored config, now {now[k]!r}" for k in sorted(set(now) - set(old))]
     allowed += [f"{k}: {old[k]!r}, no longer in the config" for k in sorted(set(old) - set(now))]
-    for line in allowed:
-        log.warning("resume: changed since %s (allowed): %s", source, line)
-    return allowed
+    return refused, allowed
+
+
+def as_preset(cfg: Mapping, preset: str, *, source: str | os.PathLike = "the run") -> dict:
+    """A stored run config labelled ``preset``, when that preset trains the same run: a run of another preset
+    whose overrides make it this one's (``pqda`` with ``augment.motion=per_frame`` is a ``pqda_paper`` run).
+
+    Args:
+        cfg: the run's stored config (a checkpoint's ``"cfg"``).
+        preset: a preset of ``configs/algo/``, composed for the run's task and seed (``budget=cpu``).
+        source: the run, for the message.
+
+    Raises:
+        ConfigError: the preset would train another run; the message names each field that differs (fields of
+            :data:`SAFE_ON_RESUME`, such as the length and the evaluation, may differ).
+    """
+    from torchrl_pqda.runner.config import compose
+
+    composed = compose(f"algo={preset}", f"task={cfg['env']['task']}", f"seed={cfg['seed']}")
+    labelled = {**_plain(cfg, resolve=True), "preset": preset}
+    refused, _ = compare_runs(labelled, composed)
+    if refused:
+        diffs = ", ".join(f"{k}={old!r} where {preset} has {now!r}" for k, old, now in refused)
+        raise ConfigError(f"{source} is not a {preset} run: it was trained with {diffs}.")
+    return labelled
 
 
 def _from_before_the_schema(flat: dict[str, Any]) -> dict[str, Any]:
