@@ -26,7 +26,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from torchrl_pqda.runner.config import checked_fields, resume_safe_fields
+from torchrl_pqda.runner.config import checked_fields, compose, resume_safe_fields
 from torchrl_pqda.runner.run_dir import LOCK
 
 __all__ = ["SAFE_ON_RESUME", "ConfigError", "as_preset", "check_resume", "check_run_dir", "compare_runs", "preflight",
@@ -306,8 +306,6 @@ def as_preset(cfg: Mapping, preset: str, *, source: str | os.PathLike = "the run
         ConfigError: the preset would train another run; the message names each field that differs (fields of
             :data:`SAFE_ON_RESUME`, such as the length and the evaluation, may differ).
     """
-    from torchrl_pqda.runner.config import compose
-
     composed = compose(f"algo={preset}", f"task={cfg['env']['task']}", f"seed={cfg['seed']}")
     labelled = {**_plain(cfg, resolve=True), "preset": preset}
     refused, _ = compare_runs(labelled, composed)
