@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from torchrl_pqda.envs.looks import looks_for
 from torchrl_pqda.evaluation.aggregate import DEFAULT_REPS, markdown_table, seed_scores, summarise
 from torchrl_pqda.evaluation.sources import sources_table
 from torchrl_pqda.runner.run_logs import (
@@ -72,16 +73,21 @@ def episodes_by_file(paths: list[str], preset: str | None) -> list[tuple[Path, l
 def later_wins(by_file: list[tuple[Path, list[dict]]]) -> tuple[list[dict], list[str]]:
     """The records of each (task, preset, seed, mode) from the last file holding it, and a line per replacement.
 
-    The modes keep the order they first appear in (a replaced mode keeps its column in the tables)."""
+    """
     def key(r: dict) -> tuple:
         return r["task"], r["preset"], r["train_seed"], r["mode"]
 
     owner = {key(r): f for f, records in by_file for r in records}
     replaced = sorted({f"{r['mode']}: {f} replaced by {owner[key(r)]}"
                        for f, records in by_file for r in records if owner[key(r)] != f})
-    order = {m: i for i, m in enumerate(dict.fromkeys(r["mode"] for _, records in by_file for r in records))}
-    kept = [r for f, records in by_file for r in records if owner[key(r)] == f]
-    return sorted(kept, key=lambda r: order[r["mode"]]), replaced
+    return [r for f, records in by_file for r in records if owner[key(r)] == f], replaced
+
+
+def in_look_order(records: list[dict]) -> list[dict]:
+    """The records in their modes' order among the registered looks (train, colours, videos, CVDMC, ...), so the
+    tables' columns do not depend on which file came first; a mode no look registers goes after, as first met."""
+    known = {name: i for i, name in enumerate(looks_for())}
+    return sorted(records, key=lambda r: known.get(r["mode"], len(known)))
 
 
 def tables(title: str, rows: list[dict], note: str) -> list[str]:
@@ -158,6 +164,7 @@ def main(argv: list[str] | None = None) -> dict[str, list[dict]]:
     points = read_eval_points(args.paths)
     by_file = episodes_by_file(args.paths, args.preset)
     episodes, replaced = later_wins(by_file) if args.later_wins else ([r for _, rs in by_file for r in rs], [])
+    episodes = in_look_order(episodes)
     sources: dict[tuple, set] = {}
     for r in episodes:
         sources.setdefault((r["task"], r["preset"], r["train_seed"], r["mode"]), set()).add(r.get("checkpoint"))

@@ -191,7 +191,8 @@ def test_later_wins_takes_a_re_evaluated_mode_from_the_last_path(tmp_path):
     means = {r["mode"]: (r["mean"], r["episodes"]) for r in result["final"]}
     assert means == {"train": (300.0, 2), "video_hard": (190.0, 2), "video_easy": (310.0, 2)}
     summary = (tmp_path / "agg" / "summary.md").read_text()
-    assert "| task | preset | train | video_hard | video_easy |" in summary  # the replaced mode keeps its column
+    assert "| task | preset | train | video_easy | video_hard |" in summary  # the looks' order, whatever the files'
     assert f"- video_hard: {old} replaced by {new}" in summary
     result = main([str(new), str(old), "--later-wins", "--out", str(tmp_path / "agg2"), "--reps", "100"])
     assert {r["mode"]: r["mean"] for r in result["final"]}["video_hard"] == 285.0  # the order given decides
+    assert "| task | preset | train | video_easy | video_hard |" in (tmp_path / "agg2" / "summary.md").read_text()
