@@ -71,9 +71,7 @@ def episodes_by_file(paths: list[str], preset: str | None) -> list[tuple[Path, l
 
 
 def later_wins(by_file: list[tuple[Path, list[dict]]]) -> tuple[list[dict], list[str]]:
-    """The records of each (task, preset, seed, mode) from the last file holding it, and a line per replacement.
-
-    """
+    """The records of each (task, preset, seed, mode) from the last file holding it, and a line per replacement."""
     def key(r: dict) -> tuple:
         return r["task"], r["preset"], r["train_seed"], r["mode"]
 
