@@ -9,12 +9,15 @@ from pathlib import Path
 
 import pytest
 import torch
+from omegaconf import OmegaConf
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_pqda.agents import PixelSAC, SACConfig
 from torchrl_pqda.policy_export import export_policy, update_manifest
 from torchrl_pqda.runner.checkpoint import load_agent, load_policy, save_agent_checkpoint, spec_from_bounds
+from torchrl_pqda.runner.config import compose
+from torchrl_pqda.runner.config_checks import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_CFG = {"task": "cartpole-swingup", "frame_stack": 2, "action_repeat": 8, "image_size": 32,
@@ -151,13 +154,8 @@ def test_cli_never_replaces_a_policy_file_without_force(tmp_path, capsys):
     assert export([str(tmp_path / "run0"), *where, "--force"])[0]["seed"] == 0
 
 
-def test_cli_labels_a_run_with_the_preset_that_trains_it_and_refuses_another(tmp_path, capsys):
+def test_cli_labels_a_run_with_the_preset_that_trains_it_and_refuses_another(tmp_path):
     """The diagnostic study's per_frame runs (pqda with augment.motion=per_frame) are published as pqda_paper."""
-    from omegaconf import OmegaConf
-
-    from torchrl_pqda.runner.config import compose
-    from torchrl_pqda.runner.config_checks import ConfigError
-
     export = runpy.run_path(str(ROOT / "recipes" / "export_policy.py"))["main"]
     agent = PixelSAC(spec_from_bounds([-1.0], [1.0]), in_channels=9, image_size=84,  # the composed env's frames
                      config=SACConfig(encoder_layers=1, num_filters=4, feature_dim=8, hidden_dim=16))

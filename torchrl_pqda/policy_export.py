@@ -160,15 +160,14 @@ def export_policy(source: str | os.PathLike, out: str | os.PathLike, *, dtype: s
         source = source / CHECKPOINT
     ckpt = read_checkpoint(source)
     trained_as = preset_of(ckpt["cfg"])
-    if preset is not None and preset != trained_as:
+    relabelled = preset not in (None, trained_as)
+    if relabelled:
         ckpt = {**ckpt, "cfg": as_preset(ckpt["cfg"], preset, source=source)}
     agent, _, _ = load_agent(source)  # refuses an exported policy: it names the file
     shape = (ckpt["in_channels"], ckpt["image_size"])
     weights, dropped = read_weights(agent.policy, *shape)
     stored = {k: v.detach().to(DTYPES[dtype]) if v.is_floating_point() else v.detach() for k, v in weights.items()}
-    manifest = policy_manifest(ckpt, source, commit=commit)
-    if preset_of(ckpt["cfg"]) != trained_as:
-        manifest["trained_as"] = trained_as
+    manifest = policy_manifest(ckpt, source, commit=commit) | ({"trained_as": trained_as} if relabelled else {})
     manifest |= {"file": out.name, "dtype": dtype, "weights": sum(v.numel() for v in stored.values()),
                  "dropped": dropped}
     payload = {k: ckpt[k] for k in ("cfg", "sac_config", "action_low", "action_high", "in_channels", "image_size")}
