@@ -21,6 +21,7 @@ from pathlib import Path
 from torchrl_pqda.policy_export import MAX_BYTES, export_policy, update_manifest
 from torchrl_pqda.runner.checkpoint import CHECKPOINT, read_checkpoint
 from torchrl_pqda.runner.config import preset_of
+from torchrl_pqda.runner.config_checks import ConfigError
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
@@ -59,8 +60,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
         if out.exists() and not args.force:  # published policies are never replaced by accident
             p.error(f"{out} exists (from {ckpt_path}): pass --force to replace it and its manifest entry, or another "
                     "--out / --name")
-        manifest = export_policy(ckpt_path, out, dtype=args.dtype, max_bytes=int(args.max_mb * 2**20),
-                                 commit=args.commit, preset=args.preset) | {"command": command}
+        try:
+            manifest = export_policy(ckpt_path, out, dtype=args.dtype, max_bytes=int(args.max_mb * 2**20),
+                                     commit=args.commit, preset=args.preset) | {"command": command}
+        except ConfigError as err:  # --preset names a preset that trains another run
+            p.error(str(err))
         update_manifest(out.parent / "manifest.json", manifest)
         returns = manifest["final_train_return"]["eval_train"]
         print(f"{ckpt_path} -> {out}: {manifest['bytes'] / 2**20:.2f} MB, {manifest['frames']} frames, "

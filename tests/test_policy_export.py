@@ -17,7 +17,6 @@ from torchrl_pqda.agents import PixelSAC, SACConfig
 from torchrl_pqda.policy_export import export_policy, update_manifest
 from torchrl_pqda.runner.checkpoint import load_agent, load_policy, save_agent_checkpoint, spec_from_bounds
 from torchrl_pqda.runner.config import compose
-from torchrl_pqda.runner.config_checks import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_CFG = {"task": "cartpole-swingup", "frame_stack": 2, "action_repeat": 8, "image_size": 32,
@@ -154,7 +153,7 @@ def test_cli_never_replaces_a_policy_file_without_force(tmp_path, capsys):
     assert export([str(tmp_path / "run0"), *where, "--force"])[0]["seed"] == 0
 
 
-def test_cli_labels_a_run_with_the_preset_that_trains_it_and_refuses_another(tmp_path):
+def test_cli_labels_a_run_with_the_preset_that_trains_it_and_refuses_another(tmp_path, capsys):
     """The diagnostic study's per_frame runs (pqda with augment.motion=per_frame) are published as pqda_paper."""
     export = runpy.run_path(str(ROOT / "recipes" / "export_policy.py"))["main"]
     agent = PixelSAC(spec_from_bounds([-1.0], [1.0]), in_channels=9, image_size=84,  # the composed env's frames
@@ -166,6 +165,7 @@ def test_cli_labels_a_run_with_the_preset_that_trains_it_and_refuses_another(tmp
     out = tmp_path / "p" / "cartpole-swingup" / "pqda_paper-s1.pt"
     assert (manifest["file"], manifest["preset"], manifest["trained_as"]) == (out.name, "pqda_paper", "pqda")
     assert load_policy(out)[1]["preset"] == "pqda_paper"
-    with pytest.raises(ConfigError, match="is not a drq run"):
+    with pytest.raises(SystemExit, match="2"):  # the usage error, not a traceback
         export([str(tmp_path / "run"), "--out", str(tmp_path / "p"), "--preset", "drq"])
+    assert "is not a drq run: it was trained with" in capsys.readouterr().err
     assert not (tmp_path / "p" / "cartpole-swingup" / "drq-s1.pt").exists()

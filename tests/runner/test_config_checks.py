@@ -53,8 +53,12 @@ def test_a_run_takes_another_presets_label_only_when_that_preset_trains_it():
         as_preset(run("algo=pqda"), "pqda_paper", source="run/checkpoint.pt")
     with pytest.raises(ConfigError, match=r"agent.consistency='none' where pqda has 'paqc'"):
         as_preset(run("algo=drq"), "pqda")
-    with pytest.raises(ConfigError, match=r"agent.hidden_dim=256 where pqda_paper has 1024"):
+    with pytest.raises(ConfigError, match=r"agent.hidden_dim=256 where pqda_paper has 1024 \(budget=cpu, "):
         as_preset(run("algo=pqda_paper", "agent.hidden_dim=256"), "pqda_paper")
+    paper_scale = as_preset(run("algo=pqda", "augment.motion=per_frame", "budget=paper"), "pqda_paper")
+    assert paper_scale["agent"]["encoder_layers"] == 11  # a stored config does not name its budget: each is tried
+    with pytest.raises(ConfigError, match=r"\(budget=paper, the closest\)"):
+        as_preset(run("algo=pqda", "budget=paper"), "pqda_paper")
 
 
 @pytest.mark.parametrize("override,message", [

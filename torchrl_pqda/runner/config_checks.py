@@ -26,7 +26,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from torchrl_pqda.runner.config import checked_fields, compose, resume_safe_fields
+from torchrl_pqda.runner.config import CONFIGS, checked_fields, compose, resume_safe_fields
 from torchrl_pqda.runner.run_dir import LOCK
 
 __all__ = ["SAFE_ON_RESUME", "ConfigError", "as_preset", "check_resume", "check_run_dir", "compare_runs", "preflight",
@@ -299,20 +299,28 @@ def as_preset(cfg: Mapping, preset: str, *, source: str | os.PathLike = "the run
 
     Args:
         cfg: the run's stored config (a checkpoint's ``"cfg"``).
-        preset: a preset of ``configs/algo/``, composed for the run's task and seed (``budget=cpu``).
+        preset: a preset of ``configs/algo/``, composed for the run's task and seed with each budget of
+            ``configs/budget/`` (a stored config does not name its budget): one that trains the run is enough.
         source: the run, for the message.
 
     Raises:
-        ConfigError: the preset would train another run; the message names each field that differs (fields of
-            :data:`SAFE_ON_RESUME`, such as the length and the evaluation, may differ).
+        ConfigError: the preset would train another run with every budget; the message names each field that
+            differs from the closest budget's (fields of :data:`SAFE_ON_RESUME`, such as the length and the
+            evaluation, may differ).
     """
-    composed = compose(f"algo={preset}", f"task={cfg['env']['task']}", f"seed={cfg['seed']}")
     labelled = {**_plain(cfg, resolve=True), "preset": preset}
-    refused, _ = compare_runs(labelled, composed)
-    if refused:
-        diffs = ", ".join(f"{k}={old!r} where {preset} has {now!r}" for k, old, now in refused)
-        raise ConfigError(f"{source} is not a {preset} run: it was trained with {diffs}.")
-    return labelled
+    closest = None
+    for budget in sorted(p.stem for p in (CONFIGS / "budget").glob("*.yaml")):
+        composed = compose(f"algo={preset}", f"task={cfg['env']['task']}", f"seed={cfg['seed']}", f"budget={budget}")
+        refused, _ = compare_runs(labelled, composed)
+        if not refused:
+            return labelled
+        if closest is None or len(refused) < len(closest[1]):
+            closest = budget, refused
+    budget, refused = closest
+    diffs = ", ".join(f"{k}={old!r} where {preset} has {now!r}" for k, old, now in refused)
+    raise ConfigError(f"{source} is not a {preset} run: it was trained with {diffs} (budget={budget}, the "
+                      "closest).")
 
 
 def _from_before_the_schema(flat: dict[str, Any]) -> dict[str, Any]:
