@@ -72,9 +72,8 @@ def write_results(out: str | Path, result: dict, lines: list[str]) -> None:
     """Write ``<out>.json`` (the figures, with the ``versions()`` that made them) and ``<out>.md`` (the table
     ``lines``), and print the table."""
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    write_table(out, lines)  # makes the folder
     out.with_suffix(".json").write_text(json.dumps({**result, "versions": versions()}, indent=2))
-    write_table(out, lines)
     print(f"wrote {out.with_suffix('.md')} and {out.with_suffix('.json')}")
 
 
