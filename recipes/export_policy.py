@@ -1,4 +1,4 @@
-"""Export runs' policies (encoder and actor only, bf16, at most 8 MB a file) with a manifest beside them.
+"""Export runs' policies (encoder and actor only, bf16 by default, at most 8 MB a file) with a manifest beside them.
 
 Each source is a run dir or a checkpoint of ``recipes/pqda_sac.py``; each policy goes to
 ``<out>/<task>/<preset>-s<seed>.pt`` (or ``<out>/<name>`` for a single source), and its manifest entry (preset, seed,
@@ -18,7 +18,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from torchrl_pqda.policy_export import MAX_BYTES, export_policy, update_manifest
+from torchrl_pqda.policy_export import DTYPES, MAX_BYTES, export_policy, update_manifest
 from torchrl_pqda.runner.checkpoint import CHECKPOINT, read_checkpoint
 from torchrl_pqda.runner.config import preset_of
 from torchrl_pqda.runner.config_checks import ConfigError
@@ -29,7 +29,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     p.add_argument("sources", nargs="+", help="run dirs or checkpoint files")
     p.add_argument("--out", default="results/policies", help="folder: policies go to <out>/<task>/<preset>-s<seed>.pt")
     p.add_argument("--name", default=None, help="one source only: its file is <out>/<name> instead")
-    p.add_argument("--dtype", default="bf16", choices=["bf16", "fp32"], help="how the weights are stored")
+    p.add_argument("--dtype", default="bf16", choices=sorted(DTYPES), help="how the weights are stored")
     p.add_argument("--max-mb", type=float, default=MAX_BYTES / 2**20, help="refuse files larger than this")
     p.add_argument("--finished-only", action="store_true",
                    help="skip runs whose checkpoint has fewer frames than their budget (collect.frames)")

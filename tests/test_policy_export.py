@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 import runpy
 from pathlib import Path
@@ -82,7 +83,26 @@ def test_export_over_the_size_limit_is_refused_and_writes_nothing(tmp_path):
         export_policy(tmp_path, tmp_path / "out" / "policy.pt", dtype="fp32", max_bytes=10_000)
     assert not (tmp_path / "out" / "policy.pt").exists() and not list(tmp_path.glob("out/*.tmp"))
     with pytest.raises(ValueError, match="dtype must be one of"):
-        export_policy(tmp_path, tmp_path / "p.pt", dtype="fp16")
+        export_policy(tmp_path, tmp_path / "p.pt", dtype="fp8")
+
+
+def test_fp16_export_is_the_checkpoint_rounded_to_fp16_and_refuses_weights_beyond_its_range(tmp_path):
+    agent = _checkpoint(tmp_path / "checkpoint.pt")
+    expected = _actions(load_policy(tmp_path / "checkpoint.pt")[0])
+    export_policy(tmp_path, tmp_path / "fp16.pt", dtype="fp16")
+    rounded = copy.deepcopy(agent.policy).eval()
+    with torch.no_grad():
+        for p in rounded.parameters():
+            p.copy_(p.to(torch.float16))
+    fp16 = _actions(load_policy(tmp_path / "fp16.pt")[0])
+    assert torch.equal(fp16, _actions(rounded)) and (fp16 - expected).abs().max() < 0.01
+    with torch.no_grad():
+        next(agent.policy.parameters()).view(-1)[0] = 1e5  # fp16's largest is 65504
+    (tmp_path / "big").mkdir()
+    save_agent_checkpoint(tmp_path / "big" / "checkpoint.pt", agent, {"env": dict(ENV_CFG), "seed": 0})
+    with pytest.raises(ValueError, match=r"beyond fp16's range \(.+\): store them in bf16 or fp32"):
+        export_policy(tmp_path / "big", tmp_path / "big.pt", dtype="fp16")
+    assert not (tmp_path / "big.pt").exists()
 
 
 def test_manifest_reads_the_runs_logs_and_commit(tmp_path):

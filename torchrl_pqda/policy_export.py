@@ -6,8 +6,8 @@
 resume needs goes in: no critic, no target networks, no temperature, no optimiser, no replay buffer. Only the
 weights the policy's forward reads are kept (an actor with its own projection never reads the encoder's
 projection head, which is left out and named in ``"dropped"``). Weights are stored in bf16 by default (half
-of fp32's bytes; loading casts them back to the policy's dtypes), and a file over ``max_bytes`` (8 MB) is
-refused. Before a file is written its policy is rebuilt from it and must give the checkpoint's actions on fixed
+of fp32's bytes; loading casts them back to the policy's dtypes), or fp16 (as many bytes, 3 more mantissa bits,
+a narrower range: refused when a weight falls outside it), and a file over ``max_bytes`` (8 MB) is refused. Before a file is written its policy is rebuilt from it and must give the checkpoint's actions on fixed
 frames (exactly, with the checkpoint's weights rounded to the stored dtype).
 
 The manifest (:func:`policy_manifest`) says where the policy comes from: preset, task, seed, frames and updates,
@@ -38,7 +38,7 @@ from torchrl_pqda.runner.run_dir import temporary_name
 __all__ = ["MAX_BYTES", "export_policy", "policy_manifest", "read_weights", "update_manifest"]
 
 MAX_BYTES = 8 * 2**20  # 8 MB: the largest exported policy file (published policies stay small)
-DTYPES = {"bf16": torch.bfloat16, "fp32": torch.float32}
+DTYPES = {"bf16": torch.bfloat16, "fp16": torch.float16, "fp32": torch.float32}
 VERSION = 1
 PROBE_FRAMES = 4  # fixed frames an export is checked on
 
@@ -128,15 +128,16 @@ def export_policy(source: str | os.PathLike, out: str | os.PathLike, *, dtype: s
     Args:
         source: a run dir or a checkpoint file of ``recipes/pqda_sac.py``.
         out: the policy file to write (its folder is created); written atomically, only once checked.
-        dtype: ``"bf16"`` (default) or ``"fp32"``: how the weights are stored.
+        dtype: ``"bf16"`` (default), ``"fp16"`` or ``"fp32"``: how the weights are stored. Rounding is a change of
+            policy: ``results/study/precision/`` measured what bf16's does to a return.
         max_bytes: the largest file allowed.
         commit: the commit that trained the run (see :func:`policy_manifest`).
         preset: label the policy with this preset instead of the run's, when it trains the same run
             (:func:`~torchrl_pqda.runner.config_checks.as_preset`; the manifest's ``trained_as`` keeps the run's).
 
     Raises:
-        ValueError: the file would exceed ``max_bytes``, ``dtype`` is unknown, the source is an exported policy,
-            or the rebuilt policy does not reproduce the checkpoint's actions.
+        ValueError: the file would exceed ``max_bytes``, ``dtype`` is unknown, a weight is beyond ``dtype``'s range,
+            the source is an exported policy, or the rebuilt policy does not reproduce the checkpoint's actions.
         ConfigError: ``preset`` would train another run than the checkpoint's.
 
     Examples:
@@ -167,6 +168,10 @@ def export_policy(source: str | os.PathLike, out: str | os.PathLike, *, dtype: s
     shape = (ckpt["in_channels"], ckpt["image_size"])
     weights, dropped = read_weights(agent.policy, *shape)
     stored = {k: v.detach().to(DTYPES[dtype]) if v.is_floating_point() else v.detach() for k, v in weights.items()}
+    beyond = [k for k, v in stored.items() if v.is_floating_point() and not v.isfinite().all()]
+    if beyond:
+        raise ValueError(f"weights of {str(source)!r} are beyond {dtype}'s range ({', '.join(beyond)}): store them "
+                         "in bf16 or fp32.")
     manifest = policy_manifest(ckpt, source, commit=commit) | ({"trained_as": trained_as} if relabelled else {})
     manifest |= {"file": out.name, "dtype": dtype, "weights": sum(v.numel() for v in stored.values()),
                  "dropped": dropped}
