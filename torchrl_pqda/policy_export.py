@@ -7,8 +7,9 @@ resume needs goes in: no critic, no target networks, no temperature, no optimise
 weights the policy's forward reads are kept (an actor with its own projection never reads the encoder's
 projection head, which is left out and named in ``"dropped"``). Weights are stored in bf16 by default (half
 of fp32's bytes; loading casts them back to the policy's dtypes), or fp16 (as many bytes, 3 more mantissa bits,
-a narrower range: refused when a weight falls outside it), and a file over ``max_bytes`` (8 MB) is refused. Before a file is written its policy is rebuilt from it and must give the checkpoint's actions on fixed
-frames (exactly, with the checkpoint's weights rounded to the stored dtype).
+a narrower range: refused when a weight falls outside it), and a file over ``max_bytes`` (8 MB) is refused.
+Before a file is written its policy is rebuilt from it and must give the checkpoint's actions on fixed frames
+(exactly, with the checkpoint's weights rounded to the stored dtype).
 
 The manifest (:func:`policy_manifest`) says where the policy comes from: preset, task, seed, frames and updates,
 the final training returns (the run's last deterministic evaluation on the train look, and its last training
