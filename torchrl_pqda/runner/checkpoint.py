@@ -183,7 +183,7 @@ def load_policy(
     policy file (:func:`~torchrl_pqda.policy_export.export_policy`).
 
     Run it under ``set_exploration_type(ExplorationType.DETERMINISTIC)`` for the mean action. ``precision``: as
-    for :func:`load_agent`. An exported policy's weights (bf16 or fp32) are cast to the policy's own dtypes.
+    for :func:`load_agent`. An exported policy's weights (bf16, fp16 or fp32) are cast to the policy's own dtypes.
 
     Raises:
         ValueError: an exported policy's weights do not fit the policy its config builds (names the keys).
