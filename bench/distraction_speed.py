@@ -6,7 +6,7 @@ Episode reset time (recolouring + texture upload, clip choice) is measured separ
 and a JSON file, with the command at the top.
 
 Usage:
-    python -m bench.distraction_speed --task walker-walk --steps 60 --rounds 3 \
+    python -m bench.distraction_speed --task walker-walk --steps 60 --rounds 3 \\
         --dmcgb-root ../shared/data/dmcgb --out results/bench
 """
 

@@ -13,7 +13,7 @@ over them; the JSON keeps every rollout's values. ``--tables-from JSON`` writes 
 without policies and without probing.
 
     python -m bench.invariance_probe results/policies/cartpole-swingup/*.pt --out results/probe --name study
-    python -m bench.invariance_probe results/policies/cartpole-swingup/*.pt --looks video_hard --rollouts 10 \
+    python -m bench.invariance_probe results/policies/cartpole-swingup/*.pt --looks video_hard --rollouts 10 \\
         --out results/probe --name video_hard_10clips
 """
 

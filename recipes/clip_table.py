@@ -20,9 +20,9 @@ The clip of an episode is the ``clip`` column (written since it exists); files w
 seed (runs of one seed share their test env seed, so every pair of them is paired).
 
 Usage:
-    python recipes/clip_table.py results/study/video_hard_50clips/episodes.csv --mode video_hard \
+    python recipes/clip_table.py results/study/video_hard_50clips/episodes.csv --mode video_hard \\
         --subsets 0-4,5-14,0-49 --clips-from-seed 50 --out results/study/video_hard_50clips/clips.md
-    python recipes/clip_table.py results/diagnostic/{static,per_frame}/pqda-s0/final/episodes.csv \
+    python recipes/clip_table.py results/diagnostic/{static,per_frame}/pqda-s0/final/episodes.csv \\
         --labels static,per_frame --subsets 0-49
 """
 

@@ -11,10 +11,10 @@ anything runs. Writes, under ``--out``: ``episodes.csv`` (per-episode returns an
 ``summary.md`` (mean ± std over seeds of the per-seed mean, and the source of each mode) and ``summary.png``.
 
 Usage:
-    python recipes/eval_cvdmc.py --ckpt runs/walker/seed*/final.pt --dmcgb-root ../shared/data/dmcgb \
+    python recipes/eval_cvdmc.py --ckpt runs/walker/seed*/final.pt --dmcgb-root ../shared/data/dmcgb \\
         --out results/eval/walker
     python recipes/eval_cvdmc.py --ckpt a.pt --looks train,cvdmc --episodes 2 --max-steps 20  # smoke
-    python recipes/eval_cvdmc.py --ckpt results/policies/cartpole-swingup/pqda-s0.pt --episodes 10 \
+    python recipes/eval_cvdmc.py --ckpt results/policies/cartpole-swingup/pqda-s0.pt --episodes 10 \\
         --dmcgb-root ../shared/data/dmcgb --out results/eval/pqda-s0   # a published policy
 """
 

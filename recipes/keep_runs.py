@@ -15,7 +15,7 @@ end lines) to FILE.
 
 Usage:
     python recipes/keep_runs.py runs/study/pqda-s1 runs/study/sac-s1 --out results/study/logs
-    python recipes/keep_runs.py runs/study/*-s*/ --out results/study/logs --finished-only \
+    python recipes/keep_runs.py runs/study/*-s*/ --out results/study/logs --finished-only \\
         --walltime results/study/walltime.md
     python recipes/keep_runs.py --out results/study/logs --walltime results/study/walltime.md  # the table only
 """

@@ -3,7 +3,7 @@
 Usage:
     python recipes/preview_modes.py --tasks walker-walk,cartpole-swingup --out results/envs
     python recipes/preview_modes.py --dmcgb-root ../shared/data/dmcgb --steps 10
-    python recipes/preview_modes.py --looks train,distracting_cs --tasks walker-walk,cartpole-swingup,finger-spin \
+    python recipes/preview_modes.py --looks train,distracting_cs --tasks walker-walk,cartpole-swingup,finger-spin \\
         --name preview_distracting_cs  # DMC-GB's 8 intensities (--distracting-cs-dir: DAVIS's JPEGImages/480p)
 """
 

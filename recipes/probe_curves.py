@@ -11,7 +11,7 @@ that PAQC's gap splits into the part the augmentation moves (``q_gap_view``) and
 (``q_gap_action``).
 
 Usage:
-    python recipes/probe_curves.py results/diagnostic/*/pqda-s0 --frames 16000,40000,70000,100000 \
+    python recipes/probe_curves.py results/diagnostic/*/pqda-s0 --frames 16000,40000,70000,100000 \\
         --out results/diagnostic
 """
 

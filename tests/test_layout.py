@@ -56,3 +56,19 @@ def test_components_never_import_the_run_layer_or_evaluation():
         for path in (PACKAGE / folder).rglob("*.py"):
             for module, _ in imports(path):
                 assert not module.startswith(banned), f"{path.relative_to(PACKAGE)} imports {module}"
+
+
+def test_no_docstring_joins_its_lines_with_a_backslash():
+    """A usage example continued with ``\\`` must write ``\\\\`` in a plain docstring: a single backslash before the
+    newline joins the two lines, and ``--help`` (the scripts print their docstring) shows one long line."""
+    root = PACKAGE.parent
+    for path in [*PACKAGE.rglob("*.py"), *(root / "recipes").glob("*.py"), *(root / "bench").glob("*.py")]:
+        for node in ast.walk(ast.parse(path.read_text())):
+            body = getattr(node, "body", None)
+            if not (isinstance(body, list) and body and isinstance(body[0], ast.Expr)
+                    and isinstance(body[0].value, ast.Constant) and isinstance(body[0].value.value, str)):
+                continue
+            literal = body[0].value
+            spanned = literal.end_lineno - literal.lineno + 1
+            assert literal.value.count("\n") + 1 == spanned, (
+                f"{path.relative_to(root)}:{literal.lineno}: the docstring joins lines (a '\\' before a newline)")
