@@ -2,11 +2,12 @@
 # The diagnostic study of background motion and PAQC's options (results/diagnostic/README.md): each variant below
 # is recipes/study.sh's run of one preset with its overrides, in $DIAG_OUT/<variant>/<preset>-s<seed>, on
 # cartpole-swingup at FRAMES frames, evaluated on the train look and DMC-GB's video_hard clips (walked in order)
-# with the invariance probe at every evaluation. JOBS runs at a time (one torch thread each); re-running it
-# continues unfinished runs (resume=true) and skips finished ones.
+# with the invariance probe at every evaluation. JOBS runs at a time (THREADS torch threads each, default 1);
+# re-running it continues unfinished runs (resume=true) and skips finished ones.
 #
 #   recipes/diagnostic.sh                                   # every variant, seed 0 (then SEEDS="1")
 #   VARIANTS="drq static" SEEDS="0 1" recipes/diagnostic.sh  # some of them
+#   VARIANTS=per_frame SEEDS=2 JOBS=1 THREADS=2 recipes/diagnostic.sh  # one run alone, both cores
 #   recipes/diagnostic.sh --list                            # the variants and their overrides
 #   recipes/diagnostic.sh --report [RUN_ROOT ...]           # keep logs, evaluate finished runs, tabulate
 #

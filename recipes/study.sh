@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The three-seed study: cartpole-swingup, seeds 0 1 2, presets pqda sac svea, the same frame budget for
-# every run; JOBS runs at a time, one torch thread each (2 cores here). Each run checkpoints every CKPT_EVERY frames.
+# every run; JOBS runs at a time, THREADS torch threads each (default 1: two runs on the 2 cores here; one run alone
+# goes faster with THREADS=2, and threads is resume-safe). Each run checkpoints every CKPT_EVERY frames.
 # Re-running this script continues unfinished runs (resume=true) and skips finished ones, so a study longer than
 # one sitting is the same command again.
 #
@@ -24,6 +25,7 @@ JOBS=${JOBS:-2}
 OUT=${OUT:-runs/study}
 PY=${PY:-.venv/bin/python}
 CKPT_EVERY=${CKPT_EVERY:-4000}
+THREADS=${THREADS:-1}
 EXTRA=${EXTRA:-}
 export PYTHONPATH=$PWD${PYTHONPATH:+:$PYTHONPATH}
 export MALLOC_MMAP_THRESHOLD_=${MALLOC_MMAP_THRESHOLD_:-4000000000} MUJOCO_GL=${MUJOCO_GL:-egl}
@@ -36,7 +38,7 @@ run_one() {  # $1 = preset, $2 = seed
   if [ -f "$dir/checkpoint.pt" ]; then resume=true; else rm -rf "$dir"; fi  # killed before its first checkpoint
   mkdir -p "$OUT"
   echo "$(date -u +%FT%TZ) start $dir resume=$resume" >> "$log"
-  "$PY" recipes/pqda_sac.py task=cartpole-swingup "algo=$1" "seed=$2" "collect.frames=$FRAMES" threads=1 \
+  "$PY" recipes/pqda_sac.py task=cartpole-swingup "algo=$1" "seed=$2" "collect.frames=$FRAMES" "threads=$THREADS" \
     "checkpoint.every_frames=$CKPT_EVERY" "run_dir=$dir" "resume=$resume" "${extra[@]}" >> "$log" 2>&1
   rc=$?
   if [ "$rc" = 0 ]; then
@@ -52,7 +54,7 @@ run_one() {  # $1 = preset, $2 = seed
   fi
 }
 export -f run_one
-export OUT FRAMES PY CKPT_EVERY EXTRA
+export OUT FRAMES PY CKPT_EVERY THREADS EXTRA
 
 # seed-major order: every preset gets seed 0 before any gets seed 1, so a study cut short stays balanced
 # xargs exits non-zero when a run did: the script's status says whether every run finished
