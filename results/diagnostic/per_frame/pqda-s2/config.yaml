@@ -2,7 +2,7 @@ preset: pqda
 seed: 2
 device: auto
 precision: auto
-threads: 1
+threads: 2
 run_dir: runs/diag/per_frame/pqda-s2
 resume: false
 env:
