@@ -10,6 +10,10 @@ repository alone:
 - ``<out>/<name>.log``: ``recipes/study.sh``'s log of the run without its progress bars, except each segment's
   last one (its elapsed time is the segment's wall time when the segment has no end line).
 
+The same run kept again (it was resumed since) replaces its kept logs and keeps its final evaluation; another run of
+the same name, one that started from zero at another time (its log's last ``start ... resume=false`` line), is
+refused unless ``--force``.
+
 ``--walltime FILE`` then writes a table of each kept log's wall time (its segments, from their start lines to their
 end lines) to FILE.
 
@@ -35,6 +39,14 @@ BAR = re.compile(r"^.*?\d+/\d+ \[[\d:]+<[^\]]*\]")  # a tqdm bar: "pqda: 1%| | 1
 FINAL = "final"
 STAMP = re.compile(r"^(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ) (start|finished|stopped)", re.MULTILINE)
 ELAPSED = re.compile(r"\[(?:(\d+):)?(\d+):(\d\d)<")  # a tqdm bar's elapsed time: [1:02:03< or [02:03<
+FRESH = re.compile(r"^(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ) start \S+ resume=false\b", re.MULTILINE)
+
+
+def started_at(log: str) -> str | None:
+    """When the run a log describes started from zero: its last ``start ... resume=false`` line's time stamp
+    (``recipes/study.sh`` appends a run restarted from zero in the same folder to the same log); None without one."""
+    starts = FRESH.findall(log)
+    return starts[-1] if starts else None
 
 
 def condense_log(text: str) -> str:
@@ -55,29 +67,43 @@ def condense_log(text: str) -> str:
     return "\n".join(out) + "\n"
 
 
-def keep_run(run_dir: Path, out: Path) -> Path:
+def keep_run(run_dir: Path, out: Path, force: bool = False) -> Path:
     """Copy ``run_dir``'s config, scalars and condensed log to ``out/<run_dir.name>``; returns that folder.
+
+    The same run kept again (its log's start from zero is the kept log's) replaces its logs and keeps its final
+    evaluation. Another run of the same name (another start from zero) is refused unless ``force``, which replaces
+    its final evaluation too, since that evaluated the other run.
 
     Raises:
         FileNotFoundError: the run has no saved config or no csv scalars.
+        FileExistsError: ``out`` holds another run of the same name and ``force`` is not set.
     """
     config = find_config(run_dir)
     scalars = sorted((run_dir / "scalars").rglob("*.csv"))
     if not scalars:
         raise FileNotFoundError(f"run {str(run_dir)!r} has no csv scalars under scalars/: is it a csv-logged run?")
     dest = out / run_dir.name
+    log = run_dir.with_name(run_dir.name + ".log")  # recipes/study.sh writes it beside the run dir
+    kept_log = out / log.name
+    new_start = started_at(log.read_text(errors="replace")) if log.is_file() else None
+    old_start = started_at(kept_log.read_text(errors="replace")) if kept_log.is_file() else None
+    other_run = None not in (new_start, old_start) and new_start != old_start
+    if other_run and not force:
+        raise FileExistsError(
+            f"{str(dest)!r} holds another run of the same name (started from zero at {old_start}; {str(run_dir)!r} "
+            f"at {new_start}): pass --force to replace it and its final evaluation, or keep this run under "
+            f"another --out")
     dest.mkdir(parents=True, exist_ok=True)
     for old in dest.iterdir():  # a run kept again replaces its logs; its final evaluation (FINAL) stays
-        if old.name != FINAL:
+        if old.name != FINAL or other_run:
             shutil.rmtree(old) if old.is_dir() else old.unlink()
     shutil.copyfile(config, dest / "config.yaml")
     for f in scalars:
         target = dest / f.relative_to(run_dir)
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(f, target)
-    log = run_dir.with_name(run_dir.name + ".log")  # recipes/study.sh writes it beside the run dir
     if log.is_file():
-        (out / log.name).write_text(condense_log(log.read_text(errors="replace")))
+        kept_log.write_text(condense_log(log.read_text(errors="replace")))
     return dest
 
 
@@ -126,6 +152,8 @@ def main(argv: list[str] | None = None) -> list[Path]:
     p.add_argument("--finished-only", action="store_true",
                    help="skip runs whose last finished evaluation is not at their budget's end")
     p.add_argument("--walltime", metavar="FILE", help="then write the wall-time table of every log kept in --out")
+    p.add_argument("--force", action="store_true",
+                   help="replace a kept run of the same name that is another run (its logs and final evaluation)")
     args = p.parse_args(argv)
     Path(args.out).mkdir(parents=True, exist_ok=True)  # the report aggregates it even when none is finished yet
     kept = []
@@ -135,7 +163,7 @@ def main(argv: list[str] | None = None) -> list[Path]:
         if args.finished_only and not is_finished(run):
             print(f"{run}: not finished, skipped")
             continue
-        kept.append(keep_run(run, Path(args.out)))
+        kept.append(keep_run(run, Path(args.out), force=args.force))
         print(f"{run} -> {kept[-1]}")
     if args.walltime:
         Path(args.walltime).write_text(walltime_table(Path(args.out)))

@@ -88,3 +88,29 @@ def test_wall_time_sums_segments_and_reads_a_killed_segments_last_bar(tmp_path):
     table = KEEP["walltime_table"](tmp_path / "kept").splitlines()
     assert "| pqda-s1 | 2 | 1:24 | True |  |" in table and table[-1].startswith("| sac-s0 | | | | no log kept")
     assert (tmp_path / "walltime.md").read_text().splitlines()[-1] == "| pqda-s1 | 2 | 1:24 | True |  |"
+
+
+def test_another_run_of_the_same_name_is_refused_unless_forced(tmp_path):
+    run = make_run(tmp_path / "runs")
+    out = tmp_path / "kept"
+    KEEP["main"]([str(run), "--out", str(out)])
+    (out / "pqda-s1" / "final").mkdir()
+    (out / "pqda-s1" / "final" / "episodes.csv").write_text("mode,return\n")
+    resumed = LOG + "2026-12-20T16:00:00Z start runs/study/pqda-s1 resume=true\n"
+    (tmp_path / "runs" / "pqda-s1.log").write_text(resumed)
+    KEEP["main"]([str(run), "--out", str(out)])  # the same run, resumed: kept again, its final evaluation stays
+    assert (out / "pqda-s1" / "final" / "episodes.csv").is_file()
+    restarted = resumed + "2026-12-21T09:00:00Z start runs/study/pqda-s1 resume=false threads=2\n"
+    (tmp_path / "runs" / "pqda-s1.log").write_text(restarted)  # started from zero again in the same folder
+    with pytest.raises(FileExistsError, match=r"another run of the same name .*2026-12-20T13:36:23Z.*"
+                                              r"2026-12-21T09:00:00Z.*--force"):
+        KEEP["main"]([str(run), "--out", str(out)])
+    assert (out / "pqda-s1.log").read_text() == KEEP["condense_log"](resumed)  # untouched
+    KEEP["main"]([str(run), "--out", str(out), "--force"])
+    assert not (out / "pqda-s1" / "final").exists()  # it evaluated the other run
+    assert KEEP["started_at"]((out / "pqda-s1.log").read_text()) == "2026-12-21T09:00:00Z"
+
+
+def test_started_at_reads_the_last_start_from_zero():
+    assert KEEP["started_at"]("precision=auto\n") is None  # no start line: nothing to compare, kept again
+    assert KEEP["started_at"](LOG) == "2026-12-20T13:36:23Z"  # its resume=true start is the same run
