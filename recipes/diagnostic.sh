@@ -15,7 +15,8 @@
 # run's logs in $REPORT/<variant>/ (recipes/keep_runs.py), evaluates each finished run's checkpoint on the train
 # look and video_hard, $EPISODES episodes each (50: every clip of a 50-clip copy once, walked in order), into
 # $REPORT/<variant>/<preset>-s<seed>/final/ (kept when its checkpoint is not newer), and writes $REPORT/probe.md
-# (recipes/probe_curves.py over every kept run).
+# (recipes/probe_curves.py over every kept run). A kept run that another start from zero of the same name made is
+# refused; FORCE=1 replaces it and its final evaluation (keep_runs.py --force).
 #
 # DMCGB_ROOT: DMC-GB's data (video_hard/ is evaluated; the video variant trains on video_easy/'s clips, which the
 # evaluation does not show). Keep the checkout at one commit while the runs last (a worktree pinned to it).
@@ -56,7 +57,7 @@ if [ "${1:-}" = "--report" ]; then
   for root in "${@:-$DIAG_OUT}"; do
     for run in "$root"/*/*-s*/; do
       run=${run%/}; variant=$(basename "$(dirname "$run")"); kept="$REPORT/$variant/$(basename "$run")"
-      "$PY" recipes/keep_runs.py "$run" --out "$REPORT/$variant" || exit 1
+      "$PY" recipes/keep_runs.py "$run" --out "$REPORT/$variant" ${FORCE:+--force} || exit 1
       ckpt="$run/checkpoint.pt"
       if ! "$PY" -c "import sys; from torchrl_pqda.runner.run_logs import is_finished; sys.exit(not is_finished('$run'))"; then
         echo "$run: not finished, not evaluated"

@@ -2,7 +2,8 @@
 # The three-seed study's report, one command, once recipes/study.sh's runs exist. Re-running it
 # continues: policies already exported and evaluated are kept.
 #   0. keeps each finished run's config, csv scalars and log (without its progress bars) under $OUT/logs
-#      (recipes/keep_runs.py): small files, so the report can be rebuilt once the run dirs are gone;
+#      (recipes/keep_runs.py): small files, so the report can be rebuilt once the run dirs are gone; a kept run that
+#      another start from zero of the same name made is refused, and FORCE=1 replaces it (keep_runs.py --force);
 #   1. exports every finished run's policy (recipes/export_policy.py --finished-only: encoder and actor, bf16,
 #      <= 8 MB) to $POLICIES/<task>/<preset>-s<seed>.pt, with $POLICIES/<task>/manifest.json;
 #   2. evaluates each policy (recipes/eval_cvdmc.py) on train, color_easy, color_hard, video_easy, video_hard and the
@@ -46,7 +47,7 @@ runs=("$RUNS"/*/checkpoint.pt)
 
 # 0. and 1. the finished runs' logs and policies
 if [ ${#runs[@]} -gt 0 ]; then
-  log "$PY" recipes/keep_runs.py "${runs[@]%/checkpoint.pt}" --out "$KEPT" --finished-only
+  log "$PY" recipes/keep_runs.py "${runs[@]%/checkpoint.pt}" --out "$KEPT" --finished-only ${FORCE:+--force}
   log "$PY" recipes/export_policy.py "${runs[@]%/checkpoint.pt}" --out "$POLICIES" --finished-only --skip-current --force
 fi
 

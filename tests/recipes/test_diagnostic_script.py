@@ -2,6 +2,7 @@
 
 import os
 import subprocess
+import sys
 from pathlib import Path
 
 from torchrl_pqda.runner.config import compose
@@ -38,3 +39,24 @@ def test_list_names_every_variant_and_an_unknown_one_is_refused():
     proc = subprocess.run(["bash", str(SCRIPT)], env={**os.environ, "VARIANTS": "nope"}, capture_output=True,
                           text=True, check=False)
     assert proc.returncode == 2 and "unknown variant nope" in proc.stderr
+
+
+def test_report_refuses_another_run_of_a_kept_name_unless_forced(tmp_path):
+    def run(start: str) -> None:  # an unfinished run (not evaluated): the report keeps its logs only
+        dirs = tmp_path / "diag" / "pan" / "pqda-s1"
+        (dirs / "hydra" / ".hydra").mkdir(parents=True, exist_ok=True)
+        (dirs / "hydra" / ".hydra" / "config.yaml").write_text("algo:\n  name: pqda\nseed: 1\ncollect:\n  frames: 8000\n")
+        (dirs / "scalars" / "eval").mkdir(parents=True, exist_ok=True)
+        (dirs / "scalars" / "eval" / "return_train.csv").write_text("4000,100.5\n")
+        dirs.with_name("pqda-s1.log").write_text(f"{start} start runs/diag/pan/pqda-s1 resume=false\n")
+
+    env = {**os.environ, "PY": sys.executable, "REPORT": str(tmp_path / "kept")}
+    report = ["bash", str(SCRIPT), "--report", str(tmp_path / "diag")]
+    run("2026-12-24T10:00:00Z")
+    subprocess.run(report, env=env, check=True, capture_output=True)
+    run("2026-12-25T10:00:00Z")  # the same name, started again from zero
+    refused = subprocess.run(report, env=env, capture_output=True, text=True, check=False)
+    assert refused.returncode != 0 and "another run of the same name" in refused.stderr
+    assert "2026-12-24T10" in (tmp_path / "kept" / "pan" / "pqda-s1.log").read_text()
+    subprocess.run(report, env={**env, "FORCE": "1"}, check=True, capture_output=True)
+    assert "2026-12-25T10" in (tmp_path / "kept" / "pan" / "pqda-s1.log").read_text()
