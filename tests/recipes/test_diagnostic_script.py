@@ -42,19 +42,19 @@ def test_list_names_every_variant_and_an_unknown_one_is_refused():
 
 
 def test_report_refuses_another_run_of_a_kept_name_unless_forced(tmp_path):
-    def run(start: str) -> None:  # an unfinished run (not evaluated): the report keeps its logs only
-        dirs = tmp_path / "diag" / "pan" / "pqda-s1"
-        (dirs / "hydra" / ".hydra").mkdir(parents=True, exist_ok=True)
-        (dirs / "hydra" / ".hydra" / "config.yaml").write_text("algo:\n  name: pqda\nseed: 1\ncollect:\n  frames: 8000\n")
-        (dirs / "scalars" / "eval").mkdir(parents=True, exist_ok=True)
-        (dirs / "scalars" / "eval" / "return_train.csv").write_text("4000,100.5\n")
-        dirs.with_name("pqda-s1.log").write_text(f"{start} start runs/diag/pan/pqda-s1 resume=false\n")
+    def write_run(start: str) -> None:  # an unfinished run (not evaluated): the report keeps its logs only
+        run_dir = tmp_path / "diag" / "pan" / "pqda-s1"
+        (run_dir / "hydra" / ".hydra").mkdir(parents=True, exist_ok=True)
+        (run_dir / "hydra" / ".hydra" / "config.yaml").write_text("algo:\n  name: pqda\nseed: 1\ncollect:\n  frames: 8000\n")
+        (run_dir / "scalars" / "eval").mkdir(parents=True, exist_ok=True)
+        (run_dir / "scalars" / "eval" / "return_train.csv").write_text("4000,100.5\n")
+        run_dir.with_name("pqda-s1.log").write_text(f"{start} start runs/diag/pan/pqda-s1 resume=false\n")
 
     env = {**os.environ, "PY": sys.executable, "REPORT": str(tmp_path / "kept")}
     report = ["bash", str(SCRIPT), "--report", str(tmp_path / "diag")]
-    run("2026-12-24T10:00:00Z")
+    write_run("2026-12-24T10:00:00Z")
     subprocess.run(report, env=env, check=True, capture_output=True)
-    run("2026-12-25T10:00:00Z")  # the same name, started again from zero
+    write_run("2026-12-25T10:00:00Z")  # the same name, started again from zero
     refused = subprocess.run(report, env=env, capture_output=True, text=True, check=False)
     assert refused.returncode != 0 and "another run of the same name" in refused.stderr
     assert "2026-12-24T10" in (tmp_path / "kept" / "pan" / "pqda-s1.log").read_text()
