@@ -55,11 +55,11 @@ def test_preset_collects_stores_and_updates(preset, tmp_path):
     assert all(torch.isfinite(torch.tensor(v)) for v in metrics.values())
 
 
-def test_inconsistent_configs_raise():
+def test_inconsistent_configs_raise(tmp_path):
     with pytest.raises(ValueError, match="mask"):
-        make_buffer(config("algo=sac", "augment.kind=fbda"))
+        make_buffer(config("algo=sac", "augment.kind=fbda", f"run_dir={tmp_path}"))
     with pytest.raises(ValueError, match="augment.kind"):
-        cfg = config("algo=sac", "agent.consistency=paqc")
+        cfg = config("algo=sac", "agent.consistency=paqc", f"run_dir={tmp_path}")  # building these makes run_dir
         make_agent(cfg, make_train_env(cfg))
 
 
