@@ -82,14 +82,11 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for path, (policy, cfg), (preset, _) in zip(args.policies, loaded, names):
         t0 = time.perf_counter()
-        env_seeds, rollouts = [], []
-        for k in range(args.rollouts):
-            offset = int(cfg["eval"]["seed_offset"]) + k
-            run_cfg = {**cfg, "eval": {**cfg["eval"], "looks": looks, "probe_steps": args.steps, "seed_offset": offset}}
-            probe = make_probe(run_cfg, sources, mode_env_factory(cfg["env"], sources=sources))
-            env_seeds.append(probe.seed)
-            rollouts.append(probe(policy))
-        rows.append({"policy": path, "preset": preset, "seed": cfg["seed"], "env_seeds": env_seeds,
+        run_cfg = {**cfg, "eval": {**cfg["eval"], "looks": looks, "probe_steps": args.steps,
+                                   "probe_rollouts": args.rollouts}}
+        probe = make_probe(run_cfg, sources, mode_env_factory(cfg["env"], sources=sources))
+        rollouts = probe.per_rollout(policy)
+        rows.append({"policy": path, "preset": preset, "seed": cfg["seed"], "env_seeds": probe.seeds,
                      **over_rollouts(rollouts), "rollouts": rollouts, "seconds": round(time.perf_counter() - t0, 1)})
         print(f"{path}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     command = bench_command(argv)

@@ -40,6 +40,8 @@ try "python recipes/pqda_sac.py augment.motion=per_frame" \
   "$PY recipes/pqda_sac.py augment.motion=per_frame $SMOKE run_dir=$R/runs/per_frame"
 try "python recipes/pqda_sac.py agent.reduce_heads=sum agent.clean_action=policy" \
   "$PY recipes/pqda_sac.py agent.reduce_heads=sum agent.clean_action=policy $SMOKE run_dir=$R/runs/paqc"
+try "python recipes/pqda_sac.py eval.probe_rollouts=5" \
+  "$PY recipes/pqda_sac.py eval.probe_rollouts=2 eval.probe_steps=4 $SMOKE run_dir=$R/runs/probe_rollouts"
 try "python recipes/pqda_sac.py resume=true" \
   "$PY recipes/pqda_sac.py resume=true $SMOKE collect.frames=144 run_dir=$R/runs/pqda-cartpole-swingup-s0"
 try "make sweep SEEDS=0,1,2 ALGOS=sac,pqda TASKS=cartpole-swingup" \

@@ -11,6 +11,7 @@ from torchrl_pqda.evaluation import mode_env_factory
 from torchrl_pqda.evaluation.probe import InvarianceProbe, invariance_ratio, make_probe
 from torchrl_pqda.evaluation.sources import EvalSources
 from torchrl_pqda.runner.config import compose
+from torchrl_pqda.runner.config_checks import ConfigError, validate_config
 from torchrl_pqda.runner.factories import make_agent, make_train_env
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -37,7 +38,7 @@ def test_ratio_is_zero_for_the_same_features_and_scale_free():
 def test_probe_of_a_pqda_run_reads_every_view_on_the_same_states():
     cfg = config("algo=pqda", "eval.looks=[color_hard,video_hard]", "eval.probe_steps=6")
     sources = EvalSources()
-    probe = make_probe(cfg, sources, mode_env_factory(cfg["env"], sources=sources))
+    probe = make_probe(cfg, sources, mode_env_factory(cfg["env"], sources=sources)).probes[0]
     assert probe.views == ["own", "still", "moving", "color_hard", "video_hard"]
     assert probe.pasted["moving"].motion == "pan"  # the embedded test source is still photographs
     agent = make_agent(cfg, make_train_env(cfg))
@@ -55,3 +56,23 @@ def test_probe_is_off_at_zero_steps_and_refuses_one():
     assert make_probe(config("eval.probe_steps=0"), EvalSources(), None) is None
     with pytest.raises(ValueError, match="steps"):
         InvarianceProbe(None, None, steps=1)
+
+
+def test_probe_rollouts_read_consecutive_env_seeds_and_log_their_mean():
+    cfg = config("algo=pqda", "eval.looks=[video_hard]", "eval.probe_steps=4", "eval.probe_rollouts=2")
+    sources = EvalSources()
+    make_eval_env = mode_env_factory(cfg["env"], sources=sources)
+    probes = make_probe(cfg, sources, make_eval_env)
+    first = cfg["seed"] + cfg["eval"]["seed_offset"]
+    assert probes.seeds == [first, first + 1]
+    agent = make_agent(cfg, make_train_env(cfg))
+    each = probes.per_rollout(agent.policy)
+    for k, values in enumerate(each):  # rollout k is the probe of a config whose eval seed is k further on
+        alone = config("algo=pqda", "eval.looks=[video_hard]", "eval.probe_steps=4",
+                       f"eval.seed_offset={cfg['eval']['seed_offset'] + k}")
+        assert make_probe(alone, sources, make_eval_env)(agent.policy) == pytest.approx(values, rel=1e-6)
+    assert each[0] != each[1]  # another initial state (and clip): other values
+    mean = make_probe(cfg, sources, make_eval_env)(agent.policy)  # afresh: a probe's random views move on each call
+    assert mean == pytest.approx({key: (each[0][key] + each[1][key]) / 2 for key in each[0]}, rel=1e-6)
+    with pytest.raises(ConfigError, match=r"eval.probe_rollouts=0: expected an integer >= 1"):
+        validate_config(compose("budget=smoke", "eval.probe_rollouts=0"))

@@ -40,7 +40,7 @@ from torchrl_pqda.keys import MASK, PIXELS, PIXELS_AUG
 from torchrl_pqda.media import FrameSource
 from torchrl_pqda.transforms.fbda_ablations import BackgroundReplace
 
-__all__ = ["InvarianceProbe", "invariance_ratio", "make_probe", "test_frames_source"]
+__all__ = ["InvarianceProbe", "ProbeRollouts", "invariance_ratio", "make_probe", "test_frames_source"]
 
 EnvFactory = Callable[[str, int], EnvBase]
 
@@ -179,6 +179,46 @@ class InvarianceProbe:
         return out
 
 
+class ProbeRollouts:
+    """Several :class:`InvarianceProbe` rollouts of one policy, each on its own env seed (a video look's clip is
+    the env seed modulo its clip count): one rollout reads a video look on one clip, which is too noisy to rank
+    two runs; K consecutive seeds read K clips.
+
+    Calling it gives each value's mean over the rollouts; :meth:`per_rollout` keeps every rollout's values.
+
+    Examples:
+        >>> probes = ProbeRollouts([InvarianceProbe(None, None, seed=s) for s in (42, 43)])
+        >>> probes.seeds
+        [42, 43]
+    """
+
+    def __init__(self, probes: Sequence[InvarianceProbe]) -> None:
+        self.probes = list(probes)
+        if not self.probes:
+            raise ValueError("ProbeRollouts needs at least one probe, got none")
+        if len({tuple(p.views) for p in self.probes}) != 1:
+            raise ValueError(f"the rollouts' probes must compare the same views, got {[p.views for p in self.probes]}")
+
+    @property
+    def seeds(self) -> list[int]:
+        """Each rollout's env seed, in order."""
+        return [p.seed for p in self.probes]
+
+    @property
+    def views(self) -> list[str]:
+        """The names of the views every rollout compares, in order."""
+        return self.probes[0].views
+
+    def per_rollout(self, policy: nn.Module) -> list[dict[str, float]]:
+        """Each rollout's ``{"ratio_<view>": ..., "action_gap_<view>": ...}``, in the order of :attr:`seeds`."""
+        return [probe(policy) for probe in self.probes]
+
+    def __call__(self, policy: nn.Module) -> dict[str, float]:
+        """Each value's mean over the rollouts."""
+        rollouts = self.per_rollout(policy)
+        return {key: sum(r[key] for r in rollouts) / len(rollouts) for key in rollouts[0]}
+
+
 def test_frames_source(frames: FrameSource, image_size: int) -> BackgroundSource:
     """The pasted views' background: the first 60 frames of up to 10 test clips (or the held-out photographs) as
     a pool at ``image_size``."""
@@ -187,10 +227,11 @@ def test_frames_source(frames: FrameSource, image_size: int) -> BackgroundSource
     return VideoFolderBackground(frames, size=image_size, max_frames=60, max_videos=10)
 
 
-def make_probe(cfg, sources, make_eval_env: EnvFactory) -> InvarianceProbe | None:
+def make_probe(cfg, sources, make_eval_env: EnvFactory) -> ProbeRollouts | None:
     """The probe of a training config (``eval.probe_steps`` agent steps; 0: ``None``): the run's own
     augmentation, the still and moving pasted test clips of ``video_hard``, and every look of ``eval.looks``, on
-    the eval env's seed."""
+    ``eval.probe_rollouts`` consecutive env seeds from the eval env's (each rollout with its views built afresh,
+    as a probe of its own)."""
     from torchrl_pqda.envs import make_env
     from torchrl_pqda.runner.factories import make_sampling_transforms
     from torchrl_pqda.transforms import GTMaskTransform
@@ -198,6 +239,7 @@ def make_probe(cfg, sources, make_eval_env: EnvFactory) -> InvarianceProbe | Non
     steps = int(cfg["eval"].get("probe_steps") or 0)
     if not steps:
         return None
+    rollouts = int(cfg["eval"].get("probe_rollouts") or 1)
     env_cfg = cfg["env"]
 
     def clean_env(seed: int) -> EnvBase:
@@ -205,7 +247,10 @@ def make_probe(cfg, sources, make_eval_env: EnvFactory) -> InvarianceProbe | Non
                         action_repeat=env_cfg["action_repeat"], image_size=env_cfg["image_size"],
                         render_quality=env_cfg["render_quality"], mask=GTMaskTransform)
 
-    own = [t for t in make_sampling_transforms(cfg) if ("next", PIXELS) not in t.in_keys]
     test_frames = test_frames_source(sources.video_frames("video_hard"), int(env_cfg["image_size"]))
-    return InvarianceProbe(make_eval_env, clean_env, looks=list(cfg["eval"]["looks"]), test_frames=test_frames,
-                           own=own, steps=steps, seed=int(cfg["seed"]) + int(cfg["eval"]["seed_offset"]))
+    first = int(cfg["seed"]) + int(cfg["eval"]["seed_offset"])
+    return ProbeRollouts([
+        InvarianceProbe(make_eval_env, clean_env, looks=list(cfg["eval"]["looks"]), test_frames=test_frames,
+                        own=[t for t in make_sampling_transforms(cfg) if ("next", PIXELS) not in t.in_keys],
+                        steps=steps, seed=first + k)
+        for k in range(rollouts)])

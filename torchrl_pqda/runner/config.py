@@ -234,6 +234,7 @@ class EvalConfig:
     distracting_cs_dir: str | None = None  # clip folder of the distracting_cs looks (DAVIS 2017's JPEGImages/480p)
     save_video: bool = False  # write an mp4 of the first eval episode
     probe_steps: int | None = setting(100, at_least(0, optional=True))  # invariance probe rollout steps; 0: off
+    probe_rollouts: int = setting(1, at_least(1))  # probe rollouts, on consecutive env seeds (clips); logged: their mean
 
 
 @dataclass
