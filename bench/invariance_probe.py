@@ -51,6 +51,8 @@ def main(argv: list[str] | None = None) -> int:
     add_output(parser, "results/probe", "probe")
     parser.add_argument("--rollouts", type=int, default=1, help="rollouts per policy, on consecutive env seeds")
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--precision", default=None, choices=["fp32", "bf16", "auto"],
+                        help="encoder precision (default: the policy's, resolved on this machine), as eval_cvdmc's")
     parser.add_argument("--tables-from", default=None,
                         help="an earlier run's JSON: write its tables again (no probing; the policies are not read)")
     args = parser.parse_args(argv)
@@ -74,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     shown = root if root is None or not Path(root).is_absolute() else os.path.relpath(root, Path(__file__).parents[1])
     sources = EvalSources.from_paths(root)
     looks = [m for m in args.looks.split(",") if m]
-    loaded = [load_policy(path) for path in args.policies]
+    loaded = [load_policy(path, precision=args.precision) for path in args.policies]
     names = [(labels[i] if labels else preset_of(cfg), cfg["seed"]) for i, (_, cfg) in enumerate(loaded)]
     twice = sorted({f"{p}-s{s}" for p, s in names if names.count((p, s)) > 1})
     if twice:

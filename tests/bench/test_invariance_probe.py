@@ -67,3 +67,14 @@ def test_tables_from_an_earlier_json_need_no_policies_and_keep_its_figures(tmp_p
     with pytest.raises(SystemExit):
         main([])
     assert "one of the two" in capsys.readouterr().err
+
+
+def test_precision_overrides_the_policys_own(tmp_path):
+    policy = str(Path(__file__).resolve().parents[2] / "results" / "policies" / "cartpole-swingup" / "sac-s0.pt")
+    read = {}
+    for precision in ("fp32", "bf16"):
+        main([policy, "--looks", "", "--steps", "3", "--precision", precision, "--out", str(tmp_path), "--name", precision])
+        read[precision] = json.loads((tmp_path / f"{precision}.json").read_text())["rows"][0]["rollouts"][0]
+    assert read["fp32"].keys() == read["bf16"].keys() == {"ratio_still", "action_gap_still", "ratio_moving",
+                                                           "action_gap_moving"}
+    assert read["fp32"] != read["bf16"]  # the same states, computed in another precision

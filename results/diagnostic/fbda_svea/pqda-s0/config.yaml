@@ -2,9 +2,9 @@ preset: pqda
 seed: 0
 device: auto
 precision: auto
-threads: 1
+threads: 2
 run_dir: runs/diag/fbda_svea/pqda-s0
-resume: true
+resume: false
 env:
   task: cartpole-swingup
   action_repeat: 8
