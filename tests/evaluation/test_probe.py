@@ -8,7 +8,7 @@ import torch
 from omegaconf import OmegaConf
 
 from torchrl_pqda.evaluation import mode_env_factory
-from torchrl_pqda.evaluation.probe import InvarianceProbe, invariance_ratio, make_probe
+from torchrl_pqda.evaluation.probe import InvarianceProbe, ProbeRollouts, invariance_ratio, make_probe
 from torchrl_pqda.evaluation.sources import EvalSources
 from torchrl_pqda.runner.config import compose
 from torchrl_pqda.runner.config_checks import ConfigError, validate_config
@@ -76,3 +76,10 @@ def test_probe_rollouts_read_consecutive_env_seeds_and_log_their_mean():
     assert mean == pytest.approx({key: (each[0][key] + each[1][key]) / 2 for key in each[0]}, rel=1e-6)
     with pytest.raises(ConfigError, match=r"eval.probe_rollouts=0: expected an integer >= 1"):
         validate_config(compose("budget=smoke", "eval.probe_rollouts=0"))
+
+
+def test_probe_rollouts_need_probes_of_the_same_views():
+    with pytest.raises(ValueError, match="at least one probe, got none"):
+        ProbeRollouts([])
+    with pytest.raises(ValueError, match=r"same views, got \[\[\], \['video_hard'\]\]"):
+        ProbeRollouts([InvarianceProbe(None, None), InvarianceProbe(None, None, looks=["video_hard"], seed=1)])
