@@ -197,17 +197,13 @@ class ProbeRollouts:
         if not self.probes:
             raise ValueError("ProbeRollouts needs at least one probe, got none")
         if len({tuple(p.views) for p in self.probes}) != 1:
+            # their mean is taken key by key
             raise ValueError(f"the rollouts' probes must compare the same views, got {[p.views for p in self.probes]}")
 
     @property
     def seeds(self) -> list[int]:
         """Each rollout's env seed, in order."""
         return [p.seed for p in self.probes]
-
-    @property
-    def views(self) -> list[str]:
-        """The names of the views every rollout compares, in order."""
-        return self.probes[0].views
 
     def per_rollout(self, policy: nn.Module) -> list[dict[str, float]]:
         """Each rollout's ``{"ratio_<view>": ..., "action_gap_<view>": ...}``, in the order of :attr:`seeds`."""
